@@ -1,0 +1,350 @@
+"""The port as a grid: :class:`PortMap`, the bundled marina, and a seeded port generator.
+
+A port map is a boolean land grid (``True`` = land or any other obstacle), one or more
+start cells and a goal cell, the berth. Cells are ``(row, col)`` tuples with row 0 at the
+top. Every constructor validates the map: starts and goal on the grid and in water, and a
+4-connected water route from every start to the berth.
+
+Introduced in chapter 1, *The port as a grid world*.
+"""
+
+from __future__ import annotations
+
+import hashlib
+from collections import deque
+from dataclasses import dataclass, field
+from importlib import resources
+from pathlib import Path
+
+import numpy as np
+from scipy import ndimage
+
+from . import imaging
+
+__all__ = [
+    "PortMap",
+    "PortMapError",
+    "NoWaterRouteError",
+    "bundled",
+    "generate",
+    "BUNDLED_STARTS",
+    "BUNDLED_GOAL",
+]
+
+Cell = tuple[int, int]
+
+#: 4-connected moves (up, down, left, right) as (d_row, d_col).
+NEIGHBOURS = ((-1, 0), (1, 0), (0, -1), (0, 1))
+
+
+class PortMapError(ValueError):
+    """A port map that cannot be used: bad shape, a start or goal off the grid or on land."""
+
+
+class NoWaterRouteError(PortMapError):
+    """No 4-connected water route joins a start to the berth."""
+
+
+@dataclass(frozen=True, eq=False)
+class PortMap:
+    """A port as a grid of land and water, with start cells and a berth.
+
+    Attributes:
+        land: boolean array ``(H, W)``, ``True`` where the cell is land or an obstacle.
+        starts: list of ``(row, col)`` start cells, all in water.
+        goal: the ``(row, col)`` berth cell, in water.
+        cell_size: metres per cell, or ``None`` when the map has no scale.
+        name: a label for plots and checkpoints.
+    """
+
+    land: np.ndarray
+    starts: list[Cell]
+    goal: Cell
+    cell_size: float | None = None
+    name: str = "port"
+    _labels: np.ndarray = field(init=False, repr=False)
+
+    def __post_init__(self):
+        land = np.array(self.land, dtype=bool, copy=True)
+        if land.ndim != 2 or land.size == 0:
+            raise PortMapError(f"land must be a non-empty 2-D array, got shape {land.shape}")
+        land.setflags(write=False)
+        object.__setattr__(self, "land", land)
+        starts = self.starts
+        if isinstance(starts, tuple) and len(starts) == 2 and all(
+            np.isscalar(v) for v in starts
+        ):
+            starts = [starts]  # a single (row, col) given as the list of starts
+        starts = [self._as_cell(s, "start") for s in starts]
+        if not starts:
+            raise PortMapError("a port map needs at least one start cell")
+        object.__setattr__(self, "starts", starts)
+        object.__setattr__(self, "goal", self._as_cell(self.goal, "goal"))
+        if self.cell_size is not None and not self.cell_size > 0:
+            raise PortMapError(f"cell_size must be positive metres per cell, got {self.cell_size}")
+        labels, _ = ndimage.label(~land)  # 4-connected water components
+        object.__setattr__(self, "_labels", labels)
+        self._validate()
+
+    # -- validation -----------------------------------------------------------------
+    def _as_cell(self, cell, what: str) -> Cell:
+        try:
+            r, c = (int(v) for v in cell)
+        except (TypeError, ValueError):
+            raise PortMapError(f"{what} must be a (row, col) pair, got {cell!r}") from None
+        h, w = self.land.shape
+        if not (0 <= r < h and 0 <= c < w):
+            raise PortMapError(
+                f"{what} {(r, c)} is off the grid, which has rows 0..{h - 1} and cols 0..{w - 1}"
+            )
+        if self.land[r, c]:
+            raise PortMapError(f"{what} {(r, c)} is on land; choose a water cell")
+        return (r, c)
+
+    def _validate(self) -> None:
+        goal_label = self._labels[self.goal]
+        for s in self.starts:
+            if s == self.goal:
+                raise PortMapError(f"start {s} is the berth itself; choose a start elsewhere")
+        cut_off = [s for s in self.starts if self._labels[s] != goal_label]
+        if cut_off:
+            raise NoWaterRouteError(
+                f"no 4-connected water route from start(s) {cut_off} to the berth {self.goal}; "
+                "open a channel in the land grid or move the start or berth"
+            )
+
+    # -- constructors ---------------------------------------------------------------
+    @classmethod
+    def from_array(cls, land, starts, goal, *, cell_size=None, name="port") -> "PortMap":
+        """A port map from a boolean array (``True`` = land), start cells and a goal."""
+        return cls(np.asarray(land, dtype=bool), list(starts), tuple(goal), cell_size, name)
+
+    @classmethod
+    def from_ascii(cls, text: str, *, cell_size=None, name="port") -> "PortMap":
+        """Parse a map drawn in text: ``#`` land, ``.`` water, ``S`` a start, ``G`` the goal.
+
+        Leading and trailing blank lines are ignored; all rows must have the same length.
+        """
+        rows = [line.strip() for line in text.strip("\n").splitlines()]
+        rows = [r for r in rows if r]
+        if not rows:
+            raise PortMapError("the ASCII map is empty")
+        widths = {len(r) for r in rows}
+        if len(widths) != 1:
+            raise PortMapError(f"ASCII map rows differ in length: {sorted(widths)}")
+        grid = np.array([list(r) for r in rows])
+        unknown = sorted(set(grid.ravel()) - set("#.SG"))
+        if unknown:
+            raise PortMapError(
+                f"ASCII map has unknown characters {unknown}; use '#' land, '.' water, "
+                "'S' start, 'G' goal"
+            )
+        goals = list(zip(*np.nonzero(grid == "G")))
+        if len(goals) != 1:
+            raise PortMapError(f"the ASCII map needs exactly one 'G', found {len(goals)}")
+        starts = [(int(r), int(c)) for r, c in zip(*np.nonzero(grid == "S"))]
+        return cls(grid == "#", starts, tuple(int(v) for v in goals[0]), cell_size, name)
+
+    @classmethod
+    def from_image(
+        cls,
+        path,
+        starts,
+        goal,
+        *,
+        block: int = 10,
+        threshold: float | None = None,
+        land: str = "bright",
+        land_fraction: float = 0.5,
+        cell_size=None,
+        name=None,
+    ) -> "PortMap":
+        """The paper's pipeline: read -> grayscale -> binarize -> grid of cells.
+
+        Args:
+            path: an image file Pillow can read.
+            starts, goal: cells on the resulting grid (``(row, col)``).
+            block: pixels per cell side; the grid is ``(H // block, W // block)``.
+            threshold: gray level splitting land from water; ``None`` uses Otsu's method.
+            land: ``"bright"`` if land is lighter than water in the image, else ``"dark"``.
+            land_fraction: the mixed-cell rule, see :func:`portdock.imaging.block_grid`.
+            cell_size: metres per cell, if the image has a known scale.
+        """
+        gray = imaging.read_grayscale(path)
+        mask = imaging.binarize(gray, threshold, land)
+        grid = imaging.block_grid(mask, block, land_fraction)
+        if grid.all():
+            raise PortMapError(f"{path} binarizes to all land; try another threshold or land=")
+        if not grid.any():
+            raise PortMapError(f"{path} binarizes to all water; try another threshold or land=")
+        return cls(grid, list(starts), tuple(goal), cell_size, name or Path(path).stem)
+
+    # -- views ----------------------------------------------------------------------
+    @property
+    def shape(self) -> tuple[int, int]:
+        """``(rows, cols)`` of the grid."""
+        return self.land.shape
+
+    @property
+    def water(self) -> np.ndarray:
+        """Boolean array, ``True`` on navigable water."""
+        return ~self.land
+
+    def replace(self, *, starts=None, goal=None, name=None) -> "PortMap":
+        """A copy with other starts and/or goal, validated like a new map."""
+        return PortMap(
+            self.land,
+            list(self.starts if starts is None else starts),
+            tuple(self.goal if goal is None else goal),
+            self.cell_size,
+            self.name if name is None else name,
+        )
+
+    def reachable(self) -> np.ndarray:
+        """Boolean array of the water cells connected to the berth."""
+        return self._labels == self._labels[self.goal]
+
+    def water_distance(self, target: Cell | None = None) -> np.ndarray:
+        """Steps of the shortest 4-connected water path to ``target`` (default: the berth).
+
+        Land and water cut off from the target get ``inf``.
+        """
+        target = self.goal if target is None else self._as_cell(target, "target")
+        h, w = self.shape
+        dist = np.full((h, w), np.inf)
+        dist[target] = 0
+        queue = deque([target])
+        while queue:
+            r, c = queue.popleft()
+            for dr, dc in NEIGHBOURS:
+                nr, nc = r + dr, c + dc
+                if 0 <= nr < h and 0 <= nc < w and not self.land[nr, nc] and dist[nr, nc] == np.inf:
+                    dist[nr, nc] = dist[r, c] + 1
+                    queue.append((nr, nc))
+        return dist
+
+    def to_ascii(self) -> str:
+        """The map in the text format read by :meth:`from_ascii`."""
+        grid = np.where(self.land, "#", ".")
+        for s in self.starts:
+            grid[s] = "S"
+        grid[self.goal] = "G"
+        return "\n".join("".join(row) for row in grid)
+
+    def fingerprint(self) -> str:
+        """A short hash of the land grid, starts and goal (checkpoints record it)."""
+        h = hashlib.sha256()
+        h.update(np.asarray(self.shape, dtype=np.int64).tobytes())
+        h.update(np.packbits(self.land).tobytes())
+        h.update(np.asarray(self.starts + [self.goal], dtype=np.int64).tobytes())
+        return h.hexdigest()[:16]
+
+    def __repr__(self) -> str:
+        h, w = self.shape
+        return (
+            f"PortMap(name={self.name!r}, shape=({h}, {w}), land={self.land.mean():.0%}, "
+            f"starts={self.starts}, goal={self.goal})"
+        )
+
+
+# -- the bundled marina --------------------------------------------------------------
+#: Start cells of the bundled marina: open sea to the south-west and to the east (Fig. 6).
+BUNDLED_STARTS: list[Cell] = [(46, 3), (28, 68)]
+#: The berth of the bundled marina, alongside a pier deep inside the basin.
+BUNDLED_GOAL: Cell = (21, 29)
+#: Pixels per cell side in the bundled image (700 x 500 px -> 70 x 50 cells).
+BUNDLED_BLOCK = 10
+#: Metres per cell assumed for the bundled marina (a 350 m x 250 m harbour).
+BUNDLED_CELL_SIZE = 5.0
+
+
+def bundled_image_path() -> Path:
+    """Path of the bundled synthetic marina image (``portdock/data/marina.png``)."""
+    return Path(str(resources.files("portdock") / "data" / "marina.png"))
+
+
+def bundled() -> PortMap:
+    """The bundled port: a synthetic top-down marina image run through :meth:`PortMap.from_image`.
+
+    The image is drawn by ``tools/draw_marina.py`` in the spirit of the paper's Fig. 4;
+    it is not a real port.
+    """
+    return PortMap.from_image(
+        bundled_image_path(),
+        BUNDLED_STARTS,
+        BUNDLED_GOAL,
+        block=BUNDLED_BLOCK,
+        cell_size=BUNDLED_CELL_SIZE,
+        name="marina",
+    )
+
+
+# -- the seeded generator ------------------------------------------------------------
+def generate(seed: int, height: int = 40, width: int = 56, *, max_tries: int = 200) -> PortMap:
+    """A random port: coast, breakwater with an entrance, piers with moored vessels, a berth.
+
+    The coast runs along the top, the basin is closed by a breakwater with one entrance
+    gap, piers reach south from the coast, vessels are moored alongside them, the berth
+    is a water cell beside a pier and two starts lie in the open sea outside the
+    breakwater, one to the south-west and one to the east. Like Gymnasium's
+    ``generate_random_map`` it retries until the map is valid (every start reaches the
+    berth by water), so the result is always solvable; the same seed gives the same map.
+    """
+    if height < 20 or width < 28:
+        raise ValueError(f"generate needs at least 20 x 28 cells, got {height} x {width}")
+    rng = np.random.default_rng(seed)
+    for _ in range(max_tries):
+        land, starts, goal = _draw_port(rng, height, width)
+        try:
+            return PortMap(land, starts, goal, name=f"generated-{seed}")
+        except PortMapError:
+            continue
+    raise RuntimeError(f"no valid port after {max_tries} tries for seed {seed}")  # pragma: no cover
+
+
+def _draw_port(rng: np.random.Generator, h: int, w: int):
+    """One random port layout (may be invalid; :func:`generate` checks and retries)."""
+    land = np.zeros((h, w), dtype=bool)
+    # Coast along the top: a ragged shore 3..6 cells deep.
+    depth = np.clip(4 + np.cumsum(rng.integers(-1, 2, size=w)) // 3, 3, 6)
+    for c in range(w):
+        land[: depth[c], c] = True
+    # Basin walls: west wall at x0, east wall at x1, south wall at y1.
+    x0 = int(rng.integers(w // 6, w // 4))
+    x1 = int(rng.integers(int(w * 0.65), int(w * 0.8)))
+    y1 = int(rng.integers(int(h * 0.55), int(h * 0.7)))
+    land[:y1, x0] = True
+    land[:y1 + 1, x1] = True
+    land[y1, x0:x1 + 1] = True
+    # One entrance gap, 3 or 4 cells wide: in the south wall near its east end, or in the
+    # east wall near its south end.
+    gap = int(rng.integers(3, 5))
+    if rng.random() < 0.5:
+        g0 = int(rng.integers(x1 - gap - 8, x1 - gap))
+        land[y1, g0:g0 + gap] = False
+    else:
+        g0 = int(rng.integers(y1 - gap - 6, y1 - gap))
+        land[g0:g0 + gap, x1] = False
+    # Piers from the coast southward, with vessels moored alongside.
+    n_piers = int(rng.integers(2, 5))
+    pier_cols = np.linspace(x0 + 4, x1 - 4, n_piers).round().astype(int)
+    piers = []
+    for pc in pier_cols:
+        length = int(rng.integers(max(9, y1 // 2), max(10, y1 - 4)))
+        land[:length, pc] = True
+        piers.append((pc, length))
+        for _ in range(int(rng.integers(0, 3))):
+            side = -1 if rng.random() < 0.5 else 1
+            r0 = int(rng.integers(7, max(8, length - 2)))
+            land[r0:r0 + int(rng.integers(2, 4)), pc + side] = True
+    # The berth: a water cell alongside a pier, below the coast.
+    pc, length = piers[int(rng.integers(len(piers)))]
+    side = -1 if rng.random() < 0.5 else 1
+    goal = (int(rng.integers(7, length)), int(pc + side))
+    # Starts in the open sea: south-west, and east (or south-east when the east is narrow).
+    starts = [(int(rng.integers(y1 + 2, h)), int(rng.integers(0, x0 + 1)))]
+    if x1 + 2 < w - 1:
+        starts.append((int(rng.integers(h // 3, h)), int(rng.integers(x1 + 2, w))))
+    else:  # pragma: no cover - x1 <= 0.8 w leaves room in the east
+        starts.append((h - 1, w - 1))
+    return land, starts, goal

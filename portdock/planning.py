@@ -1,0 +1,334 @@
+"""Reference planners and exact solvers.
+
+- :func:`astar` (and :func:`dijkstra_costs`, its check): shortest paths on the expanded
+  cost map, the classical planners the paper's introduction compares against.
+- :func:`value_iteration`: optimal values and policy of the windy MDP from its exact
+  model (:class:`portdock.model.PortModel`).
+- :func:`evaluate_policy` and :func:`policy_statistics`: the exact expected return,
+  success and collision probability of any policy under the time limit, with no sampling
+  noise. Every learned policy in the book is scored with them.
+
+Introduced in chapter 1, *The port as a grid world*.
+"""
+
+from __future__ import annotations
+
+import heapq
+from typing import NamedTuple
+
+import numpy as np
+from scipy import sparse
+from scipy.sparse import csgraph
+
+from .env import DEFAULT_MAX_EPISODE_STEPS
+from .expansion import expansion_layers, layer_penalties
+from .maps import NEIGHBOURS, NoWaterRouteError, PortMap
+from .model import DOCKED, COLLIDED, PortModel
+
+__all__ = [
+    "astar",
+    "dijkstra_costs",
+    "path_cost",
+    "cost_map",
+    "value_iteration",
+    "q_value_iteration",
+    "evaluate_policy",
+    "policy_statistics",
+    "policy_values",
+    "PolicyStats",
+    "uniform_policy",
+    "nominal_path",
+    "rollout",
+]
+
+
+# -- shortest paths ------------------------------------------------------------------
+def cost_map(port_map: PortMap, expansion_depth: int = 0, layer_penalty: float = 0.5) -> np.ndarray:
+    """Cost of entering each cell: 1 per step plus the expansion penalty; ``inf`` on land."""
+    layers = expansion_layers(port_map.land, expansion_depth)
+    cost = 1.0 + layer_penalties(layers, expansion_depth, layer_penalty)
+    cost[port_map.goal] = 1.0
+    return np.where(port_map.land, np.inf, cost)
+
+
+def astar(port_map: PortMap, start=None, goal=None, *, cost: np.ndarray | None = None,
+          expansion_depth: int = 0, layer_penalty: float = 0.5) -> list[tuple[int, int]]:
+    """A* over 4-connected water cells: the cheapest path from ``start`` to ``goal``.
+
+    ``start`` defaults to the map's first start, ``goal`` to its berth. ``cost`` is the
+    cost of entering each cell (``inf`` = blocked); by default :func:`cost_map` with the
+    given expansion, so on a bare map it is the shortest water path in steps. The
+    heuristic is the Manhattan distance times the cheapest cell cost, which never
+    overestimates, so the path is optimal. Returns the cells, both ends included.
+    """
+    start = port_map.starts[0] if start is None else port_map._as_cell(start, "start")
+    goal = port_map.goal if goal is None else port_map._as_cell(goal, "goal")
+    if cost is None:
+        cost = cost_map(port_map, expansion_depth, layer_penalty)
+    cost = np.asarray(cost, dtype=np.float64)
+    if cost.shape != port_map.shape:
+        raise ValueError(f"cost has shape {cost.shape}, the map {port_map.shape}")
+    finite = cost[np.isfinite(cost)]
+    if finite.size and finite.min() < 0:
+        raise ValueError("A* needs non-negative cell costs")
+    h_scale = float(finite.min()) if finite.size else 0.0
+    h, w = port_map.shape
+
+    def heuristic(cell):
+        return h_scale * (abs(cell[0] - goal[0]) + abs(cell[1] - goal[1]))
+
+    g = {start: 0.0}
+    parent = {start: None}
+    frontier = [(heuristic(start), 0.0, start)]
+    closed = set()
+    while frontier:
+        _, g_cell, cell = heapq.heappop(frontier)
+        if cell in closed:
+            continue
+        if cell == goal:
+            path = []
+            while cell is not None:
+                path.append(cell)
+                cell = parent[cell]
+            return path[::-1]
+        closed.add(cell)
+        for dr, dc in NEIGHBOURS:
+            nxt = (cell[0] + dr, cell[1] + dc)
+            if not (0 <= nxt[0] < h and 0 <= nxt[1] < w) or not np.isfinite(cost[nxt]):
+                continue
+            g_new = g_cell + cost[nxt]
+            if g_new < g.get(nxt, np.inf):
+                g[nxt], parent[nxt] = g_new, cell
+                heapq.heappush(frontier, (g_new + heuristic(nxt), g_new, nxt))
+    raise NoWaterRouteError(f"no water route from {start} to {goal}")
+
+
+def path_cost(path, cost: np.ndarray) -> float:
+    """Sum of the entry costs of a path's cells after the first."""
+    return float(sum(cost[c] for c in path[1:]))
+
+
+def dijkstra_costs(port_map: PortMap, source=None, cost: np.ndarray | None = None) -> np.ndarray:
+    """Cheapest cost from ``source`` (default: first start) to every cell, by scipy's Dijkstra.
+
+    The graph's edge ``a -> b`` weighs ``cost[b]``; the result is ``(H, W)`` with ``inf``
+    where unreachable. It is the independent check of :func:`astar`.
+    """
+    source = port_map.starts[0] if source is None else source
+    cost = cost_map(port_map) if cost is None else np.asarray(cost, dtype=np.float64)
+    h, w = port_map.shape
+    idx = np.arange(h * w).reshape(h, w)
+    rows, cols, weights = [], [], []
+    for dr, dc in NEIGHBOURS:
+        r0, r1 = max(0, -dr), h - max(0, dr)
+        c0, c1 = max(0, -dc), w - max(0, dc)
+        a = idx[r0:r1, c0:c1]
+        b = idx[r0 + dr:r1 + dr, c0 + dc:c1 + dc]
+        wb = cost[r0 + dr:r1 + dr, c0 + dc:c1 + dc]
+        ok = np.isfinite(wb) & np.isfinite(cost[r0:r1, c0:c1])
+        rows.append(a[ok]), cols.append(b[ok]), weights.append(wb[ok])
+    graph = sparse.csr_matrix(
+        (np.concatenate(weights), (np.concatenate(rows), np.concatenate(cols))), shape=(h * w, h * w)
+    )
+    dist = csgraph.dijkstra(graph, directed=True, indices=idx[source])
+    return dist.reshape(h, w)
+
+
+# -- the exact MDP solvers -----------------------------------------------------------
+def _model(env) -> PortModel:
+    """The :class:`PortModel` behind an env (wrapped or not), or the model itself."""
+    if isinstance(env, PortModel):
+        return env
+    model = getattr(getattr(env, "unwrapped", env), "model", None)
+    if not isinstance(model, PortModel):
+        raise TypeError(f"expected a PortDockingEnv or PortModel, got {type(env).__name__}")
+    return model
+
+
+def _horizon(env, horizon: int | None) -> int:
+    """The time limit: given, else the env's ``TimeLimit``, else the default (400)."""
+    if horizon is not None:
+        if int(horizon) != horizon or horizon < 1:
+            raise ValueError(f"horizon must be a positive whole number of steps, got {horizon!r}")
+        return int(horizon)
+    limits = []
+    e = env
+    while e is not None and not isinstance(e, PortModel):
+        if getattr(e, "_max_episode_steps", None):
+            limits.append(int(e._max_episode_steps))
+        e = getattr(e, "env", None)
+    return min(limits) if limits else DEFAULT_MAX_EPISODE_STEPS
+
+
+def _check_gamma(gamma: float) -> float:
+    if not 0.0 <= gamma <= 1.0:
+        raise ValueError(f"gamma must be in [0, 1], got {gamma}")
+    return float(gamma)
+
+
+def q_value_iteration(env, gamma: float = 0.99, tol: float = 1e-9, max_iter: int = 100_000):
+    """Optimal action values ``Q*`` ``(S, 4)`` by value iteration on the exact model.
+
+    Iterates ``Q(s,a) = sum_k p_k [r_k + gamma (1 - done_k) max_a' Q(s'_k, a')]`` until
+    the largest change is below ``tol``. Land cells have value 0. With ``gamma = 1`` this
+    is the stochastic shortest path problem; it converges because every start can reach
+    the berth, and a cell that cannot ends by collision rather than sail forever.
+    """
+    m = _model(env)
+    gamma = _check_gamma(gamma)
+    r_bar = m.expected_reward()
+    cont = m.prob * gamma * ~m.terminal  # (S, A, K)
+    v = np.zeros(m.n_states)
+    for _ in range(max_iter):
+        q = r_bar + (cont * v[m.next_state]).sum(axis=-1)
+        v_new = q.max(axis=1)
+        if np.max(np.abs(v_new - v)) < tol:
+            return q
+        v = v_new
+    raise RuntimeError(f"value iteration did not converge in {max_iter} sweeps (gamma={gamma})")
+
+
+def value_iteration(env, gamma: float = 0.99, tol: float = 1e-9, max_iter: int = 100_000):
+    """Optimal state values and a greedy optimal policy: ``(values, policy)``.
+
+    Both are arrays over states ``s = row * W + col`` (reshape to the map with
+    ``.reshape(port_map.shape)``). Ties go to the lowest action index.
+    """
+    q = q_value_iteration(env, gamma, tol, max_iter)
+    return q.max(axis=1), q.argmax(axis=1)
+
+
+def uniform_policy(env) -> np.ndarray:
+    """The uniform-random policy ``(S, 4)``, the baseline of the learners' score."""
+    return np.full((_model(env).n_states, 4), 0.25)
+
+
+def _as_distribution(m: PortModel, policy) -> np.ndarray:
+    """A policy as ``(S, 4)`` action probabilities, with clear errors on bad input."""
+    policy = np.asarray(policy)
+    S = m.n_states
+    if policy.shape == (S,) or policy.shape == m.shape:
+        acts = policy.reshape(S)
+        if not np.issubdtype(acts.dtype, np.integer) or acts.min() < 0 or acts.max() > 3:
+            raise ValueError("a deterministic policy holds one action 0..3 per state")
+        return np.eye(4)[acts]
+    if policy.shape == (S, 4) or policy.shape == m.shape + (4,):
+        pi = policy.reshape(S, 4).astype(np.float64)
+        water = ~m.port_map.land.ravel()
+        if pi.min() < 0 or not np.allclose(pi[water].sum(axis=1), 1.0, atol=1e-6):
+            raise ValueError("a stochastic policy holds probabilities >= 0 summing to 1 per state")
+        return pi
+    raise ValueError(
+        f"policy must have shape ({S},) (an action per state) or ({S}, 4) (action "
+        f"probabilities per state), got {policy.shape}"
+    )
+
+
+class PolicyStats(NamedTuple):
+    """Exact outcome of a policy from each start (arrays ordered like ``port_map.starts``)."""
+
+    returns: np.ndarray
+    """expected episode return (discounted by ``gamma``) within the time limit"""
+    success: np.ndarray
+    """probability of docking within the time limit"""
+    collision: np.ndarray
+    """probability of hitting land within the time limit"""
+    steps: np.ndarray
+    """expected episode length in steps (truncated episodes count the full limit)"""
+
+
+def _finite_horizon(m: PortModel, pi: np.ndarray, gamma: float, horizon: int) -> np.ndarray:
+    """Backups ``V_{t+1} = sum_a pi sum_k p [r + gamma (1-done) V_t(s')]``, ``horizon`` times.
+
+    Four value channels at once: return, docking, collision and step indicators (the
+    last three undiscounted). Returns ``(S, 4)``.
+    """
+    p = m.prob * pi[:, :, None]  # (S, A, K), joint probability of action and outcome
+    flat_p = p.reshape(m.n_states, -1)
+    nxt = m.next_state.reshape(m.n_states, -1)
+    alive = (~m.terminal).reshape(m.n_states, -1)
+    reward = np.stack(
+        [m.reward, m.event == DOCKED, m.event == COLLIDED, np.ones_like(m.reward)], axis=-1
+    ).reshape(m.n_states, -1, 4)
+    discount = np.array([gamma, 1.0, 1.0, 1.0])
+    r_bar = (flat_p[..., None] * reward).sum(axis=1)  # (S, 4)
+    cont = flat_p * alive  # (S, A*K)
+    v = np.zeros((m.n_states, 4))
+    for _ in range(horizon):
+        v = r_bar + discount * np.einsum("sj,sjc->sc", cont, v[nxt])
+    return v
+
+
+def policy_values(env, policy, gamma: float = 1.0, horizon: int | None = None) -> np.ndarray:
+    """Exact expected return of ``policy`` from every state within the time limit, ``(S,)``."""
+    m = _model(env)
+    pi = _as_distribution(m, policy)
+    return _finite_horizon(m, pi, _check_gamma(gamma), _horizon(env, horizon))[:, 0]
+
+
+def policy_statistics(env, policy, gamma: float = 1.0, horizon: int | None = None) -> PolicyStats:
+    """Exact return, success and collision probability and length of ``policy`` per start."""
+    m = _model(env)
+    pi = _as_distribution(m, policy)
+    v = _finite_horizon(m, pi, _check_gamma(gamma), _horizon(env, horizon))[m.start_states()]
+    return PolicyStats(v[:, 0], v[:, 1], v[:, 2], v[:, 3])
+
+
+def evaluate_policy(env, policy, gamma: float = 1.0, horizon: int | None = None) -> np.ndarray:
+    """The exact expected return of ``policy`` from each start, with no sampling noise.
+
+    Args:
+        env: a :class:`portdock.PortDockingEnv` (wrapped or not) or its ``PortModel``.
+        policy: ``(S,)`` integer actions (deterministic) or ``(S, 4)`` probabilities
+            (stochastic); ``(H, W)`` and ``(H, W, 4)`` are accepted too.
+        gamma: discount; ``gamma=1`` gives the undiscounted episode return.
+        horizon: the time limit; ``None`` reads it from the env's ``TimeLimit``
+            wrapper, else uses ``DEFAULT_MAX_EPISODE_STEPS``.
+
+    Returns:
+        ``(len(port_map.starts),)`` array of expected returns.
+    """
+    return policy_statistics(env, policy, gamma, horizon).returns
+
+
+# -- paths of a policy ---------------------------------------------------------------
+def nominal_path(env, policy, start=None, max_steps: int | None = None) -> list[tuple[int, int]]:
+    """The path a deterministic policy takes when the wind happens not to push (k = 0).
+
+    Follows the most likely outcome of each step until docking, collision, a repeated
+    cell (the policy loops) or ``max_steps``.
+    """
+    m = _model(env)
+    acts = np.asarray(policy).reshape(-1)
+    if acts.shape != (m.n_states,):
+        raise ValueError("nominal_path needs a deterministic policy, one action per state")
+    cell = m.port_map.starts[0] if start is None else tuple(start)
+    path, seen = [cell], {cell}
+    for _ in range(max_steps or _horizon(env, None)):
+        s, a = m.state(cell), int(acts[m.state(cell)])
+        cell = m.cell(m.next_state[s, a, 0])
+        path.append(cell)
+        if m.terminal[s, a, 0] or cell in seen:
+            break
+        seen.add(cell)
+    return path
+
+
+def rollout(env, policy, start=None, seed: int | None = None):
+    """Sail one episode with a deterministic policy: ``(cells, total_reward, last_event)``.
+
+    ``env`` is a (possibly wrapped) :class:`portdock.PortDockingEnv`; the wind is sampled
+    from its generator, seeded by ``seed``.
+    """
+    acts = np.asarray(policy).reshape(-1)
+    options = None if start is None else {"start": start}
+    _, info = env.reset(seed=seed, options=options)
+    m = _model(env)
+    cells, total = [info["cell"]], 0.0
+    for _ in range(_horizon(env, None)):
+        _, r, term, trunc, info = env.step(int(acts[m.state(cells[-1])]))
+        cells.append(info["cell"])
+        total += r
+        if term or trunc:
+            break
+    return cells, total, info["event"]

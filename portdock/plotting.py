@@ -1,0 +1,131 @@
+"""Matplotlib helpers: the port with its expansion layers, wind zones, paths and values.
+
+Each function draws on a given ``ax`` (or a new one) and returns it, so chapters can
+compose figures. Coordinates: column on x, row on y, row 0 at the top, the centre of
+cell ``(r, c)`` at ``(c, r)``.
+
+Introduced in chapter 1, *The port as a grid world*.
+"""
+
+from __future__ import annotations
+
+import matplotlib.pyplot as plt
+import numpy as np
+from matplotlib.colors import ListedColormap
+
+from .maps import PortMap
+from .wind import DIRECTIONS, LEVELS, WindField
+
+__all__ = ["plot_map", "plot_wind", "plot_paths", "plot_values", "plot_policy"]
+
+WATER, LAND = "#2b5d8c", "#d9cfa9"
+LEVEL_COLOURS = {"none": "#ffffff", "low": "#ffe08a", "medium": "#ffa94d", "high": "#e8590c"}
+
+
+def _axes(ax):
+    if ax is None:
+        _, ax = plt.subplots(figsize=(7, 5))
+    return ax
+
+
+def _finish(ax, port_map: PortMap, title: str | None):
+    h, w = port_map.shape
+    ax.set_xlim(-0.5, w - 0.5)
+    ax.set_ylim(h - 0.5, -0.5)
+    ax.set_aspect("equal")
+    ax.set_xticks([])
+    ax.set_yticks([])
+    if title:
+        ax.set_title(title)
+    return ax
+
+
+def plot_map(port_map: PortMap, layers: np.ndarray | None = None, ax=None, title=None,
+             show_endpoints: bool = True):
+    """The land grid, optional expansion layers (darker = closer to land), starts and berth."""
+    ax = _axes(ax)
+    h, w = port_map.shape
+    ax.imshow(port_map.land, cmap=ListedColormap([WATER, LAND]), vmin=0, vmax=1,
+              interpolation="nearest")
+    if layers is not None and layers.max() > 0:
+        depth = int(layers.max())
+        shade = np.where(layers > 0, (depth - layers + 1) / depth, np.nan)
+        ax.imshow(shade, cmap="Oranges", vmin=0, vmax=1.2, alpha=0.85, interpolation="nearest")
+    if show_endpoints:
+        for i, (r, c) in enumerate(port_map.starts):
+            ax.plot(c, r, marker="^", color="white", markeredgecolor="black", markersize=10,
+                    label="start" if i == 0 else None)
+            ax.annotate(f"S{i + 1}", (c, r), xytext=(4, 4), textcoords="offset points",
+                        color="white", fontsize=8, fontweight="bold")
+        gr, gc = port_map.goal
+        ax.plot(gc, gr, marker="*", color="#40c057", markeredgecolor="black", markersize=14,
+                label="berth")
+    return _finish(ax, port_map, title)
+
+
+def plot_wind(wind: WindField, port_map: PortMap | None = None, ax=None, title=None,
+              spacing: int = 5):
+    """Wind zones coloured by level, with an arrow every ``spacing`` cells pointing downwind."""
+    ax = _axes(ax)
+    levels = wind.level_grid()
+    cmap = ListedColormap([LEVEL_COLOURS[lv] for lv in LEVELS])
+    ax.imshow(levels, cmap=cmap, vmin=0, vmax=len(LEVELS) - 1, alpha=0.45, interpolation="nearest")
+    if port_map is not None:
+        ax.imshow(np.where(port_map.land, 1.0, np.nan), cmap=ListedColormap([LAND]),
+                  interpolation="nearest")
+    vec = wind.drift_vectors()
+    h, w = wind.shape
+    rr, cc = np.mgrid[spacing // 2:h:spacing, spacing // 2:w:spacing]
+    strength = levels[rr, cc] / 3.0
+    keep = strength > 0
+    if port_map is not None:
+        keep &= ~port_map.land[rr, cc]
+    ax.quiver(cc[keep], rr[keep], vec[rr, cc, 1][keep] * strength[keep],
+              -vec[rr, cc, 0][keep] * strength[keep], angles="xy", scale_units="xy",
+              scale=0.35, color="#1c3d5a", width=0.004)
+    handles = [plt.Rectangle((0, 0), 1, 1, color=LEVEL_COLOURS[lv], alpha=0.6) for lv in LEVELS[1:]]
+    ax.legend(handles, LEVELS[1:], loc="lower right", fontsize=7, title="wind", title_fontsize=7)
+    if port_map is not None:
+        return _finish(ax, port_map, title)
+    ax.set_aspect("equal")
+    ax.set_title(title or "")
+    return ax
+
+
+def plot_paths(paths, labels=None, ax=None, colours=None, linewidth: float = 2.0, **kwargs):
+    """Grid paths (lists of ``(row, col)``) or float routes (``(N, 2)`` arrays) as lines."""
+    ax = _axes(ax)
+    labels = labels or [None] * len(paths)
+    colours = colours or ["#ffd43b", "#f03e3e", "#69db7c", "#e599f7", "#ffffff"]
+    for i, (path, label) in enumerate(zip(paths, labels)):
+        pts = np.asarray(path, dtype=float)
+        ax.plot(pts[:, 1], pts[:, 0], color=colours[i % len(colours)], linewidth=linewidth,
+                label=label, **kwargs)
+    if any(labels):
+        ax.legend(loc="lower right", fontsize=8)
+    return ax
+
+
+def plot_values(values: np.ndarray, port_map: PortMap, ax=None, title=None, cmap="viridis"):
+    """A per-state quantity (``(S,)`` or ``(H, W)``) as a heat map, land blanked out."""
+    ax = _axes(ax)
+    grid = np.asarray(values, dtype=float).reshape(port_map.shape)
+    grid = np.where(port_map.land, np.nan, grid)
+    im = ax.imshow(grid, cmap=cmap, interpolation="nearest")
+    ax.figure.colorbar(im, ax=ax, fraction=0.035, pad=0.02)
+    ax.imshow(np.where(port_map.land, 1.0, np.nan), cmap=ListedColormap([LAND]),
+              interpolation="nearest")
+    return _finish(ax, port_map, title)
+
+
+def plot_policy(policy: np.ndarray, port_map: PortMap, ax=None, spacing: int = 2, colour="white"):
+    """Arrows of a deterministic policy (one action per state) every ``spacing`` cells."""
+    ax = _axes(ax)
+    acts = np.asarray(policy).reshape(port_map.shape)
+    h, w = port_map.shape
+    rr, cc = np.mgrid[0:h:spacing, 0:w:spacing]
+    keep = ~port_map.land[rr, cc]
+    d = np.array([DIRECTIONS["N"], DIRECTIONS["S"], DIRECTIONS["W"], DIRECTIONS["E"]])[acts[rr, cc]]
+    ax.quiver(cc[keep], rr[keep], d[..., 1][keep], -d[..., 0][keep], angles="xy",
+              scale_units="xy", scale=1.4, color=colour, width=0.003)
+    return _finish(ax, port_map, None)
