@@ -105,7 +105,7 @@ class PortModel:
     def drift_steps(self, cell, u: float) -> int:
         """How many cells the wind pushes a vessel at ``cell``, for a uniform draw ``u``."""
         cdf = self.drift_cdf[cell]
-        return int((u >= cdf[0]) + (u >= cdf[1]))
+        return int(u >= cdf[0]) + int(u >= cdf[1])  # not bool + bool: numpy ORs them
 
     def simulate(self, cell, action: int, u: float):
         """One step of one vessel: ``(next_cell, reward, terminated, event)``.

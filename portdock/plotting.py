@@ -2,7 +2,8 @@
 
 Each function draws on a given ``ax`` (or a new one) and returns it, so chapters can
 compose figures. Coordinates: column on x, row on y, row 0 at the top, the centre of
-cell ``(r, c)`` at ``(c, r)``.
+cell ``(r, c)`` at ``(c, r)``. The y axis is inverted (as ``imshow`` draws images), so
+arrows are given in data coordinates: ``(d_col, d_row)``.
 
 Introduced in chapter 1, *The port as a grid world*.
 """
@@ -18,7 +19,7 @@ from .wind import DIRECTIONS, LEVELS, WindField
 
 __all__ = ["plot_map", "plot_wind", "plot_paths", "plot_values", "plot_policy"]
 
-WATER, LAND = "#2b5d8c", "#d9cfa9"
+WATER, LAND = "#2b5d8c", "#efe9d2"
 LEVEL_COLOURS = {"none": "#ffffff", "low": "#ffe08a", "medium": "#ffa94d", "high": "#e8590c"}
 
 
@@ -49,8 +50,11 @@ def plot_map(port_map: PortMap, layers: np.ndarray | None = None, ax=None, title
               interpolation="nearest")
     if layers is not None and layers.max() > 0:
         depth = int(layers.max())
-        shade = np.where(layers > 0, (depth - layers + 1) / depth, np.nan)
-        ax.imshow(shade, cmap="Oranges", vmin=0, vmax=1.2, alpha=0.85, interpolation="nearest")
+        shade = np.where(layers > 0, (depth - layers + 1) / depth, 0.0)
+        overlay = np.zeros(port_map.shape + (4,))
+        overlay[..., :3] = (0.9, 0.2, 0.15)  # red, stronger towards the obstacle
+        overlay[..., 3] = np.where(layers > 0, 0.15 + 0.65 * shade, 0.0)
+        ax.imshow(overlay, interpolation="nearest")
     if show_endpoints:
         for i, (r, c) in enumerate(port_map.starts):
             ax.plot(c, r, marker="^", color="white", markeredgecolor="black", markersize=10,
@@ -81,7 +85,7 @@ def plot_wind(wind: WindField, port_map: PortMap | None = None, ax=None, title=N
     if port_map is not None:
         keep &= ~port_map.land[rr, cc]
     ax.quiver(cc[keep], rr[keep], vec[rr, cc, 1][keep] * strength[keep],
-              -vec[rr, cc, 0][keep] * strength[keep], angles="xy", scale_units="xy",
+              vec[rr, cc, 0][keep] * strength[keep], angles="xy", scale_units="xy",
               scale=0.35, color="#1c3d5a", width=0.004)
     handles = [plt.Rectangle((0, 0), 1, 1, color=LEVEL_COLOURS[lv], alpha=0.6) for lv in LEVELS[1:]]
     ax.legend(handles, LEVELS[1:], loc="lower right", fontsize=7, title="wind", title_fontsize=7)
@@ -97,10 +101,12 @@ def plot_paths(paths, labels=None, ax=None, colours=None, linewidth: float = 2.0
     ax = _axes(ax)
     labels = labels or [None] * len(paths)
     colours = colours or ["#ffd43b", "#f03e3e", "#69db7c", "#e599f7", "#ffffff"]
+    styles = ["-", "--", "-.", ":"]
     for i, (path, label) in enumerate(zip(paths, labels)):
         pts = np.asarray(path, dtype=float)
+        kw = {"linestyle": styles[i % len(styles)], **kwargs}
         ax.plot(pts[:, 1], pts[:, 0], color=colours[i % len(colours)], linewidth=linewidth,
-                label=label, **kwargs)
+                label=label, **kw)
     if any(labels):
         ax.legend(loc="lower right", fontsize=8)
     return ax
@@ -126,6 +132,6 @@ def plot_policy(policy: np.ndarray, port_map: PortMap, ax=None, spacing: int = 2
     rr, cc = np.mgrid[0:h:spacing, 0:w:spacing]
     keep = ~port_map.land[rr, cc]
     d = np.array([DIRECTIONS["N"], DIRECTIONS["S"], DIRECTIONS["W"], DIRECTIONS["E"]])[acts[rr, cc]]
-    ax.quiver(cc[keep], rr[keep], d[..., 1][keep], -d[..., 0][keep], angles="xy",
+    ax.quiver(cc[keep], rr[keep], d[..., 1][keep], d[..., 0][keep], angles="xy",
               scale_units="xy", scale=1.4, color=colour, width=0.003)
     return _finish(ax, port_map, None)

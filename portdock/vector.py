@@ -126,7 +126,8 @@ class BatchedPortEnv:
         rewards = self._reward[sa, k]
         terminated = self._terminal[sa, k]
         self.elapsed += 1
-        truncated = ~terminated & (self.elapsed >= self.max_episode_steps)
+        # as TimeLimit: the last allowed step is truncated even when it also terminates
+        truncated = self.elapsed >= self.max_episode_steps
         self.episode_return += rewards
         done = terminated | truncated
         info = {
