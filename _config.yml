@@ -12,6 +12,8 @@ exclude_patterns:
   - tests/*
   - benchmarks/*
   - tools/*
+  - .pytest_cache/*
+  - "**/__pycache__/*"
 
 execute:
   execute_notebooks: cache
@@ -41,5 +43,6 @@ sphinx:
   config:
     html_show_copyright: false
     nb_execution_show_tb: true
+    nb_merge_streams: true
     numfig: true
     suppress_warnings: ["mystnb.unknown_mime_type"]

@@ -151,6 +151,8 @@ class PortDockingEnv(gym.Env):
                 f"{type(port_map).__name__}; build one with PortMap.from_image/from_ascii/from_array"
             )
         if isinstance(wind, WindField):
+            if wind_direction is not None:
+                raise ValueError("wind_direction applies to a named wind level; a WindField has its own directions")
             field = wind
         else:
             check_level(wind, allow_mixed=True)
@@ -211,6 +213,8 @@ class PortDockingEnv(gym.Env):
             self._cell = starts[int(choice)]
         else:
             cell = self.port_map._as_cell(choice, "start")
+            if cell == self.port_map.goal:
+                raise ValueError(f"start {cell} is the berth itself; choose another water cell")
             if not self.port_map.reachable()[cell]:
                 raise ValueError(f"start {cell} has no water route to the berth {self.port_map.goal}")
             self._cell = cell

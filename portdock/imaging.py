@@ -20,7 +20,8 @@ def to_grayscale(image: np.ndarray) -> np.ndarray:
     """Convert an image array to float grayscale in [0, 255].
 
     ``image`` may be ``(H, W)`` (already gray), ``(H, W, 3)`` RGB or ``(H, W, 4)`` RGBA
-    (alpha ignored), integer in [0, 255] or float in [0, 1]. Colour is mixed with the
+    (alpha ignored), integers in [0, 255] or floats in [0, 1] (as ``matplotlib.pyplot.imread``
+    returns for PNG files). Colour is mixed with the
     ITU-R 601 luma weights ``0.299 R + 0.587 G + 0.114 B``.
     """
     arr = np.asarray(image)
@@ -28,8 +29,11 @@ def to_grayscale(image: np.ndarray) -> np.ndarray:
         raise ValueError(
             f"expected an image of shape (H, W), (H, W, 3) or (H, W, 4), got {arr.shape}"
         )
+    is_float = np.issubdtype(arr.dtype, np.floating)
     arr = arr.astype(np.float64)
-    if np.issubdtype(np.asarray(image).dtype, np.floating) and arr.max(initial=0) <= 1.0:
+    if is_float:  # floats are on matplotlib's [0, 1] scale
+        if arr.min(initial=0) < 0 or arr.max(initial=0) > 1.0:
+            raise ValueError("a float image must hold values in [0, 1]; pass integers for 0..255")
         arr = arr * 255.0
     if arr.ndim == 3:
         arr = arr[..., :3] @ np.array([0.299, 0.587, 0.114])

@@ -117,6 +117,8 @@ class PortMap:
     @classmethod
     def from_array(cls, land, starts, goal, *, cell_size=None, name="port") -> "PortMap":
         """A port map from a boolean array (``True`` = land), start cells and a goal."""
+        if len(starts) == 2 and all(np.isscalar(v) for v in starts):
+            starts = [starts]  # a single (row, col)
         return cls(np.asarray(land, dtype=bool), list(starts), tuple(goal), cell_size, name)
 
     @classmethod
@@ -133,7 +135,7 @@ class PortMap:
         if len(widths) != 1:
             raise PortMapError(f"ASCII map rows differ in length: {sorted(widths)}")
         grid = np.array([list(r) for r in rows])
-        unknown = sorted(set(grid.ravel()) - set("#.SG"))
+        unknown = sorted(str(ch) for ch in set(grid.ravel().tolist()) - set("#.SG"))
         if unknown:
             raise PortMapError(
                 f"ASCII map has unknown characters {unknown}; use '#' land, '.' water, "

@@ -101,6 +101,12 @@ class PortModel:
         """State indices of the map's starts, in order."""
         return np.array([self.state(s) for s in self.port_map.starts])
 
+    def water_states(self) -> np.ndarray:
+        """State indices of every water cell connected to the berth, the berth excluded."""
+        ok = self.port_map.reachable().ravel().copy()
+        ok[self.state(self.port_map.goal)] = False
+        return np.flatnonzero(ok)
+
     # -- the reference simulator ----------------------------------------------------
     def drift_steps(self, cell, u: float) -> int:
         """How many cells the wind pushes a vessel at ``cell``, for a uniform draw ``u``."""

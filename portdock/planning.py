@@ -114,7 +114,7 @@ def dijkstra_costs(port_map: PortMap, source=None, cost: np.ndarray | None = Non
     The graph's edge ``a -> b`` weighs ``cost[b]``; the result is ``(H, W)`` with ``inf``
     where unreachable. It is the independent check of :func:`astar`.
     """
-    source = port_map.starts[0] if source is None else source
+    source = port_map.starts[0] if source is None else port_map._as_cell(source, "source")
     cost = cost_map(port_map) if cost is None else np.asarray(cost, dtype=np.float64)
     h, w = port_map.shape
     idx = np.arange(h * w).reshape(h, w)
@@ -237,25 +237,33 @@ class PolicyStats(NamedTuple):
     """expected episode length in steps (truncated episodes count the full limit)"""
 
 
-def _finite_horizon(m: PortModel, pi: np.ndarray, gamma: float, horizon: int) -> np.ndarray:
+def _finite_horizon(m: PortModel, pi: np.ndarray, gamma: float, horizon: int,
+                    tol: float = 1e-12) -> np.ndarray:
     """Backups ``V_{t+1} = sum_a pi sum_k p [r + gamma (1-done) V_t(s')]``, ``horizon`` times.
 
     Four value channels at once: return, docking, collision and step indicators (the
-    last three undiscounted). Returns ``(S, 4)``.
+    last three undiscounted). The policy's transition matrix is sparse (at most 12
+    successors per state), so each backup is one sparse product. Stops early once no
+    value changes by more than ``tol`` (the remaining backups could move it by at most
+    ``horizon * tol``). Returns ``(S, 4)``.
     """
-    p = m.prob * pi[:, :, None]  # (S, A, K), joint probability of action and outcome
-    flat_p = p.reshape(m.n_states, -1)
-    nxt = m.next_state.reshape(m.n_states, -1)
-    alive = (~m.terminal).reshape(m.n_states, -1)
+    S = m.n_states
+    p = (m.prob * pi[:, :, None]).reshape(S, -1)  # joint probability of action and outcome
     reward = np.stack(
         [m.reward, m.event == DOCKED, m.event == COLLIDED, np.ones_like(m.reward)], axis=-1
-    ).reshape(m.n_states, -1, 4)
+    ).reshape(S, -1, 4)
+    r_bar = (p[..., None] * reward).sum(axis=1)  # (S, 4) expected one-step indicators
+    alive = p * (~m.terminal).reshape(S, -1)
+    rows = np.repeat(np.arange(S), alive.shape[1])
+    P = sparse.csr_matrix((alive.ravel(), (rows, m.next_state.ravel())), shape=(S, S))
+    P.eliminate_zeros()
     discount = np.array([gamma, 1.0, 1.0, 1.0])
-    r_bar = (flat_p[..., None] * reward).sum(axis=1)  # (S, 4)
-    cont = flat_p * alive  # (S, A*K)
-    v = np.zeros((m.n_states, 4))
+    v = np.zeros((S, 4))
     for _ in range(horizon):
-        v = r_bar + discount * np.einsum("sj,sjc->sc", cont, v[nxt])
+        v_new = r_bar + discount * (P @ v)
+        if np.max(np.abs(v_new - v)) <= tol:
+            return v_new
+        v = v_new
     return v
 
 

@@ -16,6 +16,8 @@ Introduced in chapter 1, *The port as a grid world*; the learners use it from ch
 
 from __future__ import annotations
 
+import json
+
 import numpy as np
 from gymnasium.utils import seeding
 
@@ -34,10 +36,13 @@ class BatchedPortEnv:
         n_envs: number of parallel episodes.
         max_episode_steps: the time limit (truncation), as ``TimeLimit`` would apply.
         block: uniform numbers drawn per env at a time (a speed knob, no effect on results).
+        start_states: states to start episodes from, uniformly; default the map's starts.
+            Passing every water state reachable from the berth gives *exploring starts*,
+            which change what the learner sees but not the optimal policy.
     """
 
     def __init__(self, env, n_envs: int, max_episode_steps: int = DEFAULT_MAX_EPISODE_STEPS,
-                 block: int = 1024):
+                 block: int = 1024, start_states=None):
         if isinstance(env, PortModel):
             self.model, self.observation = env, "index"
         elif isinstance(getattr(env, "unwrapped", None), PortDockingEnv):
@@ -55,7 +60,13 @@ class BatchedPortEnv:
         self._terminal = m.terminal.reshape(self._next.shape)
         self._cdf0 = m.cdf[..., 0].reshape(-1)  # thresholds for drifting >= 1 and >= 2 cells
         self._cdf1 = m.cdf[..., 1].reshape(-1)
-        self._starts = m.start_states()
+        self._starts = m.start_states() if start_states is None else np.asarray(start_states, dtype=np.int64)
+        if self._starts.ndim != 1 or self._starts.size == 0:
+            raise ValueError("start_states must be a non-empty list of state indices")
+        ok = np.zeros(m.n_states, dtype=bool)
+        ok[m.water_states()] = True
+        if self._starts.min() < 0 or self._starts.max() >= m.n_states or not ok[self._starts].all():
+            raise ValueError("every start state must be a water cell connected to the berth, not the berth")
         self._rows = np.arange(self.n_envs)
         self.states = np.zeros(self.n_envs, dtype=np.int64)
         self.elapsed = np.zeros(self.n_envs, dtype=np.int64)
@@ -116,9 +127,10 @@ class BatchedPortEnv:
         """
         if not self._rngs:
             raise RuntimeError("call reset() before step()")
-        actions = np.asarray(actions, dtype=np.int64)
-        if actions.shape != (self.n_envs,) or actions.min() < 0 or actions.max() > 3:
-            raise ValueError(f"actions must be {self.n_envs} integers in 0..3")
+        actions = np.asarray(actions)
+        if (actions.shape != (self.n_envs,) or not np.issubdtype(actions.dtype, np.integer)
+                or actions.min() < 0 or actions.max() > 3):
+            raise ValueError(f"actions must be {self.n_envs} integers in 0..3, got {actions!r}")
         sa = self.states * 4 + actions
         u = self._uniform(self._rows)
         k = (u >= self._cdf0[sa]).astype(np.int64) + (u >= self._cdf1[sa])
@@ -144,3 +156,28 @@ class BatchedPortEnv:
             self.episode_return[rows] = 0.0
         self.states = states
         return self.observe(states), rewards, terminated, truncated, info
+
+    # -- checkpoints ----------------------------------------------------------------
+    def state_dict(self) -> dict:
+        """Everything needed to continue exactly where this batch of episodes is (tensors)."""
+        import torch  # only checkpoints need torch; the env itself does not
+
+        return {
+            "rngs": json.dumps([g.bit_generator.state for g in self._rngs]),
+            "buf": torch.as_tensor(self._buf), "ptr": torch.as_tensor(self._ptr),
+            "states": torch.as_tensor(self.states), "elapsed": torch.as_tensor(self.elapsed),
+            "episode_return": torch.as_tensor(self.episode_return),
+        }
+
+    def load_state_dict(self, state: dict) -> None:
+        """Restore :meth:`state_dict`; the env must have the same number of episodes."""
+        if state["states"].shape[0] != self.n_envs:
+            raise ValueError(f"state for {state['states'].shape[0]} envs, this batch has {self.n_envs}")
+        self._rngs = [seeding.np_random(0)[0] for _ in range(self.n_envs)]
+        for g, s in zip(self._rngs, json.loads(state["rngs"])):
+            g.bit_generator.state = s
+        self._buf = state["buf"].numpy().copy()
+        self._ptr = state["ptr"].numpy().copy()
+        self.states = state["states"].numpy().copy()
+        self.elapsed = state["elapsed"].numpy().copy()
+        self.episode_return = state["episode_return"].numpy().copy()

@@ -1,0 +1,417 @@
+"""DQN, Double DQN and prioritized replay, for several seeds at once.
+
+One :class:`DQN` object trains ``M`` independent learners (one per seed, or one per
+Population Based Training member) side by side: their environments are one
+:class:`portdock.BatchedPortEnv`, their networks one :class:`StackedQNetwork`, and each
+has its own replay buffer and random streams. The algorithm is the paper's Algorithm 1:
+
+- act ε-greedily in ``n_envs`` episodes per learner and store every transition with the
+  maximal priority (line 5);
+- every iteration, sample a minibatch ``j ~ P(j) = p_j^α / Σ p^α`` (line 8), weight it by
+  ``w_j = (N P(j))^-β / max w`` (line 9), compute the TD error with the Double DQN target
+  (line 10, eq. 4), update the priorities with ``|δ|`` (line 11) and take a gradient step
+  on the weighted Huber loss (lines 12-14);
+- copy the weights into the target network every ``target_update_period`` updates
+  (line 15).
+
+``double=False`` gives the DQN target of eq. (3), ``prioritized=False`` uniform replay,
+``target_network=False`` bootstraps from the online network itself (eq. 2).
+
+Two exploration aids keep the optimal policy unchanged and are off by default:
+*potential-based shaping* (Ng, Harada & Russell, 1999) adds
+``F = γ Φ(s') - Φ(s)`` with ``Φ(s) = -shaping * water_distance(s)`` to the training
+reward, and *exploring starts* begin episodes at random water cells. Scores are always
+taken on the environment's own reward from the map's own starts
+(:class:`portdock.evaluation.Scorer`).
+
+Introduced in chapter 3, *DQN*; Double DQN in chapter 4, prioritized replay in chapter 5.
+"""
+
+from __future__ import annotations
+
+import copy
+import dataclasses
+import json
+import time
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+import torch
+import torch.nn.functional as F
+from tqdm.auto import tqdm
+
+from . import checkpoint as ckpt
+from .evaluation import Scorer
+from .networks import StackedAdam, StackedQNetwork, clip_grad_norm_per_member, state_features
+from .replay import PrioritizedReplayBuffer, ReplayBuffer
+from .schedules import ExponentialSchedule, LinearSchedule, PaperEpsilon
+from .vector import BatchedPortEnv
+
+__all__ = ["DQNConfig", "DQN", "train_dqn", "first_near_optimal"]
+
+
+@dataclass(frozen=True)
+class DQNConfig:
+    """Hyperparameters of :class:`DQN`. Defaults are the paper's Table II where it gives one.
+
+    Chapters vary them with ``dataclasses.replace(config, learning_rate=3e-4)``.
+    """
+
+    # -- the paper's Table II --------------------------------------------------------
+    batch_size: int = 32
+    """minibatch size per gradient step (Table II: 32)"""
+    buffer_size: int = 10_000
+    """replay memory size per learner (Table II: 10 000)"""
+    gamma: float = 0.9
+    """discount factor (Table II: 0.9; the book uses 0.99, see chapter 3)"""
+    learning_rate: float = 1e-4
+    """Adam learning rate (Table II: initial learning rate 1e-4)"""
+    epsilon_start: float = 1.0
+    """initial exploration rate (Table II: 1)"""
+    alpha: float = 0.5
+    """priority exponent α of eq. (5) (Table II: 0.5)"""
+    beta: float = 0.5
+    """importance-weight exponent β (Table II: 0.5)"""
+    # -- the algorithm ---------------------------------------------------------------
+    double: bool = True
+    """Double DQN target, eq. (4); False gives the DQN target of eq. (3)"""
+    prioritized: bool = True
+    """prioritized replay (eqs. 5-6); False samples uniformly"""
+    target_network: bool = True
+    """bootstrap from a periodically copied target network; False uses the online net (eq. 2)"""
+    target_update_period: int = 500
+    """gradient updates between hard copies into the target network (Algorithm 1, line 15)"""
+    beta_end: float | None = None
+    """anneal β linearly to this value over ``total_steps`` (None: keep β fixed)"""
+    priority_eps: float = 1e-3
+    """ε of eq. (6), ``p = |δ| + ε``, so no transition has zero priority"""
+    # -- exploration -------------------------------------------------------------------
+    epsilon: str = "linear"
+    """ε schedule over env steps: "linear", "exponential" or "paper" (eq. 7)"""
+    epsilon_end: float = 0.05
+    """final (or minimal) exploration rate"""
+    epsilon_fraction: float = 0.3
+    """fraction of ``total_steps`` over which ε falls"""
+    shaping: float = 0.0
+    """potential-based shaping scale: Φ(s) = -shaping * water distance to the berth"""
+    exploring_starts: bool = False
+    """start training episodes at uniformly random water cells instead of the map's starts"""
+    # -- scale -------------------------------------------------------------------------
+    total_steps: int = 200_000
+    """environment steps per learner"""
+    n_envs: int = 16
+    """parallel episodes per learner"""
+    learning_starts: int = 1_000
+    """env steps per learner before the first gradient step"""
+    updates_per_iteration: int = 1
+    """gradient steps after each step of the ``n_envs`` episodes"""
+    hidden: tuple[int, ...] = (256, 256)
+    """hidden layer widths of the MLP"""
+    features: str = "fourier"
+    """state features: "fourier", "local", "coords" or "onehot" (see networks.state_features)"""
+    huber_delta: float = 1.0
+    """Huber loss threshold"""
+    max_grad_norm: float = 10.0
+    """gradient clipping per learner (global L2 norm)"""
+    max_episode_steps: int = 400
+    """time limit of a training episode"""
+    eval_every: int = 5_000
+    """env steps per learner between exact evaluations of the greedy policy"""
+
+    def __post_init__(self):
+        if self.epsilon not in ("linear", "exponential", "paper"):
+            raise ValueError(f"epsilon must be 'linear', 'exponential' or 'paper', got {self.epsilon!r}")
+        for name in ("batch_size", "buffer_size", "total_steps", "n_envs", "eval_every", "target_update_period"):
+            if getattr(self, name) < 1:
+                raise ValueError(f"{name} must be at least 1, got {getattr(self, name)}")
+        if not 0.0 <= self.gamma <= 1.0:
+            raise ValueError(f"gamma must be in [0, 1], got {self.gamma}")
+
+    def epsilon_schedule(self):
+        """The ε schedule (a callable of the env step) this config describes."""
+        duration = max(1, int(self.epsilon_fraction * self.total_steps))
+        if self.epsilon == "linear":
+            return LinearSchedule(self.epsilon_start, self.epsilon_end, duration)
+        if self.epsilon == "exponential":
+            decay = (self.epsilon_end / self.epsilon_start) ** (1.0 / duration) if self.epsilon_end > 0 else 0.0
+            return ExponentialSchedule(self.epsilon_start, 0.0, decay)
+        return PaperEpsilon.fitted(duration, eps_min=self.epsilon_end)
+
+    def to_json(self) -> str:
+        """The config as JSON (checkpoints store it)."""
+        return json.dumps(dataclasses.asdict(self))
+
+    @classmethod
+    def from_json(cls, text: str) -> "DQNConfig":
+        """Rebuild a config from :meth:`to_json`."""
+        data = json.loads(text)
+        data["hidden"] = tuple(data["hidden"])
+        return cls(**data)
+
+
+def first_near_optimal(history: dict, consecutive: int = 3):
+    """The evaluation at which a run *counts* as near-optimal, or ``None``.
+
+    Greedy policies flip in and out of near-optimal, so a run counts only once it has been
+    near-optimal for ``consecutive`` evaluations in a row; the returned dict describes the
+    last of them: ``{"step", "updates", "seconds", "index"}``.
+    """
+    run = 0
+    for i, ok in enumerate(history["eval/near_optimal"]):
+        run = run + 1 if ok else 0
+        if run >= consecutive:
+            return {"step": history["eval/step"][i], "updates": history["eval/updates"][i],
+                    "seconds": history["eval/seconds"][i], "index": i}
+    return None
+
+
+class DQN:
+    """``M`` DQN / Double DQN learners trained side by side, one per seed.
+
+    Args:
+        env: a :class:`portdock.PortDockingEnv` (wrapped or not); its map, wind, expansion
+            and reward define the task.
+        config: a :class:`DQNConfig`.
+        seeds: one learner per seed; the same seeds give the identical histories.
+        learning_rates: optional learning rate per learner (PBT); default the config's.
+    """
+
+    def __init__(self, env, config: DQNConfig, seeds=(0,), learning_rates=None):
+        self.env = env.unwrapped
+        self.config = cfg = config
+        self.seeds = [int(s) for s in seeds]
+        if not self.seeds:
+            raise ValueError("give at least one seed")
+        M, n = len(self.seeds), cfg.n_envs
+        self.members = M
+        model = self.env.model
+        self.scorer = Scorer(self.env, horizon=cfg.max_episode_steps)
+        starts = model.water_states() if cfg.exploring_starts else None
+        self.envs = BatchedPortEnv(model, M * n, cfg.max_episode_steps, start_states=starts)
+        env_seeds = [int(np.random.SeedSequence([s, 0, i]).generate_state(1)[0]) for s in self.seeds for i in range(n)]
+        self.states = self.envs.reset(seed=env_seeds).reshape(M, n)
+        self.rngs = [np.random.default_rng([s, 1]) for s in self.seeds]
+        buffer_cls = PrioritizedReplayBuffer if cfg.prioritized else ReplayBuffer
+        kwargs = {"alpha": cfg.alpha, "eps": cfg.priority_eps} if cfg.prioritized else {}
+        self.buffers = [buffer_cls(cfg.buffer_size, rng=np.random.default_rng([s, 2]), **kwargs) for s in self.seeds]
+        features = state_features(model, cfg.features)
+        self.online = StackedQNetwork(features, self.seeds, cfg.hidden)
+        self.target = copy.deepcopy(self.online)
+        lr = cfg.learning_rate if learning_rates is None else learning_rates
+        self.optimizer = StackedAdam(self.online.parameters(), lr)
+        dist = model.port_map.water_distance().ravel()
+        self.potential = -cfg.shaping * np.where(np.isfinite(dist), dist, dist[np.isfinite(dist)].max())
+        self.epsilon = cfg.epsilon_schedule()
+        self.step = 0  # env steps per learner
+        self.updates = 0
+        self.seconds = 0.0
+        self._loss_sum = np.zeros(M)
+        self._loss_count = 0
+        self.histories = [self._new_history() for _ in self.seeds]
+
+    @staticmethod
+    def _new_history() -> dict:
+        keys = ["charts/episodic_return", "charts/episode_step", "eval/step", "eval/updates",
+                "eval/seconds", "eval/score", "eval/success", "eval/near_optimal",
+                "eval/q_start", "charts/epsilon", "charts/learning_rate", "losses/td_loss", "charts/SPS"]
+        return {k: [] for k in keys}
+
+    # -- acting ----------------------------------------------------------------------
+    def act(self, states: np.ndarray, epsilon: float) -> np.ndarray:
+        """ε-greedy actions ``(M, n)`` for states ``(M, n)``, one batched network call."""
+        with torch.no_grad():
+            q = self.online(torch.as_tensor(states))
+        actions = q.argmax(dim=-1).numpy()
+        for m, rng in enumerate(self.rngs):
+            explore = rng.random(states.shape[1]) < epsilon
+            actions[m, explore] = rng.integers(0, 4, size=int(explore.sum()))
+        return actions
+
+    def collect(self) -> None:
+        """Step every learner's ``n_envs`` episodes once and store the transitions."""
+        cfg = self.config
+        M, n = self.states.shape
+        actions = self.act(self.states, self.epsilon(self.step))
+        next_states, rewards, terminated, truncated, info = self.envs.step(actions.ravel())
+        final = info["final_state"].reshape(M, n)
+        terminated = terminated.reshape(M, n)
+        rewards = rewards.reshape(M, n)
+        # potential-based shaping, F = γ Φ(s') - Φ(s) with Φ = 0 after termination
+        train_r = rewards + cfg.gamma * self.potential[final] * ~terminated - self.potential[self.states]
+        for m, buf in enumerate(self.buffers):
+            buf.add(self.states[m], actions[m], train_r[m], final[m], terminated[m])
+        self.step += n
+        ended = (info["episode_length"] > 0).reshape(M, n)
+        for m in np.flatnonzero(ended.any(axis=1)):
+            h = self.histories[m]
+            h["charts/episodic_return"].extend(info["episode_return"].reshape(M, n)[m, ended[m]].tolist())
+            h["charts/episode_step"].extend([self.step] * int(ended[m].sum()))
+        self.states = next_states.reshape(M, n)
+
+    # -- learning --------------------------------------------------------------------
+    def beta(self) -> float:
+        """The importance-weight exponent at the current step."""
+        cfg = self.config
+        if cfg.beta_end is None:
+            return cfg.beta
+        frac = min(1.0, self.step / cfg.total_steps)
+        return cfg.beta + frac * (cfg.beta_end - cfg.beta)
+
+    def td_targets(self, rewards, next_states, terminated) -> torch.Tensor:
+        """Bootstrapped targets ``(M, B)``: DQN (eq. 3) or Double DQN (eq. 4)."""
+        cfg = self.config
+        with torch.no_grad():
+            evaluator = self.target if cfg.target_network else self.online
+            q_next = evaluator(next_states)
+            if cfg.double:
+                # Double DQN, eq. (4): choose a* with the online net, evaluate it with the target net
+                a_star = self.online(next_states).argmax(dim=-1, keepdim=True)
+                v_next = q_next.gather(-1, a_star).squeeze(-1)
+            else:
+                v_next = q_next.max(dim=-1).values  # eq. (3): max over the target net
+            return rewards + cfg.gamma * (1.0 - terminated) * v_next
+
+    def update(self) -> None:
+        """One gradient step for every learner (Algorithm 1, lines 7-15)."""
+        cfg = self.config
+        beta = self.beta()
+        samples = [buf.sample(cfg.batch_size, beta) for buf in self.buffers]
+        stack = lambda name, dtype: torch.as_tensor(np.stack([getattr(s, name) for s in samples]), dtype=dtype)
+        states, actions = stack("obs", torch.int64), stack("actions", torch.int64)
+        rewards, next_states = stack("rewards", torch.float32), stack("next_obs", torch.int64)
+        terminated, weights = stack("terminated", torch.float32), stack("weights", torch.float32)
+        y = self.td_targets(rewards, next_states, terminated)
+        q = self.online(states).gather(-1, actions.unsqueeze(-1)).squeeze(-1)
+        delta = y - q
+        # importance-weighted Huber loss, averaged per learner, summed over learners
+        loss_each = F.huber_loss(q, y, reduction="none", delta=cfg.huber_delta)
+        loss = (weights * loss_each).mean(dim=1)
+        self.optimizer.zero_grad()
+        loss.sum().backward()
+        clip_grad_norm_per_member(self.online.parameters(), cfg.max_grad_norm)
+        self.optimizer.step()
+        td = delta.detach().abs().numpy()
+        for m, (buf, s) in enumerate(zip(self.buffers, samples)):
+            buf.update_priorities(s.indices, td[m])  # Algorithm 1, line 11
+        self.updates += 1
+        self._loss_sum += loss.detach().numpy()
+        self._loss_count += 1
+        if cfg.target_network and self.updates % cfg.target_update_period == 0:
+            self.target.load_state_dict(self.online.state_dict())  # line 15
+
+    # -- evaluation ------------------------------------------------------------------
+    def greedy_policies(self) -> np.ndarray:
+        """``(M, S)`` greedy action of every learner in every state."""
+        return self.online.all_q_values().argmax(dim=-1).numpy()
+
+    def evaluate(self, sps: float) -> None:
+        """Score every learner's greedy policy exactly and append to its history."""
+        q_all = self.online.all_q_values().numpy()
+        starts = self.env.model.start_states()
+        for m, h in enumerate(self.histories):
+            s = self.scorer(q_all[m].argmax(axis=-1))
+            h["eval/step"].append(self.step)
+            h["eval/updates"].append(self.updates)
+            h["eval/seconds"].append(round(self.seconds, 3))
+            h["eval/score"].append(s.score.tolist())
+            h["eval/success"].append(s.success.tolist())
+            h["eval/near_optimal"].append(s.near_optimal)
+            h["eval/q_start"].append(q_all[m, starts].max(axis=-1).tolist())
+            h["charts/epsilon"].append(float(self.epsilon(self.step)))
+            h["charts/learning_rate"].append(float(self.optimizer.lr[m]))
+            h["losses/td_loss"].append(float(self._loss_sum[m] / max(self._loss_count, 1)))
+            h["charts/SPS"].append(round(sps, 1))
+        self._loss_sum[:] = 0.0
+        self._loss_count = 0
+
+    # -- the loop --------------------------------------------------------------------
+    def run(self, until: int | None = None, progress: bool = True, stop_when_near_optimal: bool = False,
+            checkpoint_path=None, checkpoint_every: int | None = None) -> list[dict]:
+        """Train until ``until`` env steps per learner (default ``total_steps``).
+
+        Evaluates every ``eval_every`` steps; with ``stop_when_near_optimal`` stops once
+        every learner counts as near-optimal (:func:`first_near_optimal`). With
+        ``checkpoint_path`` saves a checkpoint every ``checkpoint_every`` steps and at the
+        end. Returns the histories, one per learner.
+        """
+        cfg = self.config
+        until = cfg.total_steps if until is None else int(until)
+        bar = tqdm(total=until, initial=self.step, disable=not progress, unit="step", desc="DQN")
+        next_eval = (self.step // cfg.eval_every + 1) * cfg.eval_every
+        next_ckpt = None
+        if checkpoint_path is not None and checkpoint_every:
+            next_ckpt = (self.step // checkpoint_every + 1) * checkpoint_every
+        t0, s0 = time.perf_counter(), self.step
+        while self.step < until:
+            tick = time.perf_counter()
+            self.collect()
+            if self.step >= cfg.learning_starts:
+                for _ in range(cfg.updates_per_iteration):
+                    self.update()
+            self.seconds += time.perf_counter() - tick
+            bar.update(cfg.n_envs)
+            if self.step >= next_eval:
+                sps = (self.step - s0) * self.members / max(time.perf_counter() - t0, 1e-9)
+                self.evaluate(sps)
+                next_eval += cfg.eval_every
+                best = np.mean([h["eval/score"][-1] for h in self.histories])
+                bar.set_postfix(score=f"{best:.3f}")
+                if stop_when_near_optimal and all(first_near_optimal(h) for h in self.histories):
+                    break
+            if next_ckpt is not None and self.step >= next_ckpt:
+                self.save(checkpoint_path)
+                next_ckpt += checkpoint_every
+        bar.close()
+        if checkpoint_path is not None:
+            self.save(checkpoint_path)
+        return self.histories
+
+    # -- checkpoints -----------------------------------------------------------------
+    def save(self, path) -> Path:
+        """Write a checkpoint atomically: the previous file survives any failure."""
+        state = {
+            "kind": "portdock.dqn",
+            "config": self.config.to_json(),
+            "seeds": torch.tensor(self.seeds),
+            "task": ckpt.task_fingerprint(self.env.model),
+            "counters": torch.tensor([self.step, self.updates]),
+            "seconds": self.seconds,
+            "online": self.online.state_dict(),
+            "target": self.target.state_dict(),
+            "optimizer": self.optimizer.state_dict(),
+            "buffers": [buf.state_dict() for buf in self.buffers],
+            "rngs": json.dumps([r.bit_generator.state for r in self.rngs]),
+            "envs": self.envs.state_dict(),
+            "states": torch.as_tensor(self.states),
+            "loss": torch.as_tensor(self._loss_sum), "loss_count": self._loss_count,
+            "histories": json.dumps(self.histories),
+        }
+        return ckpt.save(state, path)
+
+    @classmethod
+    def load(cls, path, env) -> "DQN":
+        """Rebuild a :class:`DQN` from :meth:`save`'s file, for the same task ``env``."""
+        state = ckpt.load(path, kind="portdock.dqn", task=ckpt.task_fingerprint(env.unwrapped.model))
+        config = DQNConfig.from_json(state["config"])
+        agent = cls(env, config, state["seeds"].tolist())
+        agent.step, agent.updates = (int(v) for v in state["counters"])
+        agent.seconds = float(state["seconds"])
+        agent.online.load_state_dict(state["online"])
+        agent.target.load_state_dict(state["target"])
+        agent.optimizer.load_state_dict(state["optimizer"])
+        for buf, s in zip(agent.buffers, state["buffers"]):
+            buf.load_state_dict(s)
+        for rng, s in zip(agent.rngs, json.loads(state["rngs"])):
+            rng.bit_generator.state = s
+        agent.envs.load_state_dict(state["envs"])
+        agent.states = state["states"].numpy().copy()
+        agent._loss_sum = state["loss"].numpy().copy()
+        agent._loss_count = int(state["loss_count"])
+        agent.histories = json.loads(state["histories"])
+        return agent
+
+
+def train_dqn(env, config: DQNConfig, seeds=(0,), progress: bool = True, **run_kwargs) -> list[dict]:
+    """Train one learner per seed side by side and return their histories."""
+    return DQN(env, config, seeds).run(progress=progress, **run_kwargs)

@@ -1,0 +1,74 @@
+"""The exact score of a learned policy against the optimum.
+
+For a policy ``pi`` and each start,
+
+    score = (G_pi - G_rand) / (G_star - G_rand),
+
+where ``G`` is the exact expected *undiscounted* episode return of the environment's own
+reward within the time limit (:func:`portdock.planning.policy_statistics` with
+``gamma=1``), ``G_star`` the optimal policy's and ``G_rand`` the uniform-random policy's.
+A score of 1 is optimal, 0 is no better than chance. A policy is *near-optimal* when its
+score is at least 0.98 from every start and it docks with probability at least 0.99.
+
+Introduced in chapter 1, *The port as a grid world*; used by every learner's chapter.
+"""
+
+from __future__ import annotations
+
+from typing import NamedTuple
+
+import numpy as np
+
+from . import planning
+
+__all__ = ["Scorer", "Score", "greedy_policy", "NEAR_OPTIMAL_SCORE", "NEAR_OPTIMAL_SUCCESS"]
+
+#: Score from every start above which a policy counts as near-optimal.
+NEAR_OPTIMAL_SCORE = 0.98
+#: Docking probability from every start above which a policy counts as near-optimal.
+NEAR_OPTIMAL_SUCCESS = 0.99
+
+
+class Score(NamedTuple):
+    """A policy's exact score; arrays ordered like ``port_map.starts``."""
+
+    score: np.ndarray
+    """(G_pi - G_rand) / (G_star - G_rand) per start"""
+    returns: np.ndarray
+    """exact expected undiscounted return per start"""
+    success: np.ndarray
+    """probability of docking within the time limit per start"""
+    near_optimal: bool
+    """score >= 0.98 and success >= 0.99 from every start"""
+
+
+def greedy_policy(q_values: np.ndarray) -> np.ndarray:
+    """The greedy policy of action values ``(S, 4)``: one action per state (ties: lowest)."""
+    return np.asarray(q_values).argmax(axis=-1)
+
+
+class Scorer:
+    """Scores policies on one environment; computes ``G_star`` and ``G_rand`` once.
+
+    ``G_star`` comes from value iteration with ``gamma = optimum_gamma`` (default 1: the
+    undiscounted optimum), evaluated exactly under the time limit.
+    """
+
+    def __init__(self, env, horizon: int | None = None, optimum_gamma: float = 1.0):
+        self.env = env
+        self.horizon = horizon
+        self.optimal_values, self.optimal_policy = planning.value_iteration(env, optimum_gamma)
+        self.g_star = planning.evaluate_policy(env, self.optimal_policy, 1.0, horizon)
+        self.g_rand = planning.evaluate_policy(env, planning.uniform_policy(env), 1.0, horizon)
+        if np.any(self.g_star - self.g_rand <= 0):
+            raise ValueError("the optimal policy is no better than random here; the score is undefined")
+
+    def __call__(self, policy) -> Score:
+        """Exact score of a deterministic ``(S,)`` or stochastic ``(S, 4)`` policy."""
+        stats = planning.policy_statistics(self.env, policy, 1.0, self.horizon)
+        score = (stats.returns - self.g_rand) / (self.g_star - self.g_rand)
+        near = bool(np.all(score >= NEAR_OPTIMAL_SCORE) and np.all(stats.success >= NEAR_OPTIMAL_SUCCESS))
+        return Score(score, stats.returns, stats.success, near)
+
+    def __repr__(self) -> str:
+        return f"Scorer(G_star={np.round(self.g_star, 3)}, G_rand={np.round(self.g_rand, 3)})"

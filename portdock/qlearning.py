@@ -1,0 +1,207 @@
+"""Tabular Q-learning, paper eq. (1), on a batch of docking episodes.
+
+    Q(s, a) <- Q(s, a) + alpha [r + gamma max_a' Q(s', a') - Q(s, a)]
+
+:func:`train_q_learning` runs ``n_envs`` episodes side by side in a
+:class:`portdock.BatchedPortEnv`; one iteration is an epsilon-greedy action for every
+env, one batched env step and one batched update of the table, each a handful of numpy
+calls on arrays of ``n_envs``. Every ``eval_every`` env steps the greedy policy of the
+table is scored exactly by :class:`portdock.evaluation.Scorer`, from the map's real
+starts on the env's own reward, so the learning curve carries no sampling noise.
+
+Two details make the batched update a correct Q-learning update:
+
+- **Terminal vs truncated.** A step that docks or collides (``terminated``) has target
+  ``r``: the episode is over, there is nothing to bootstrap. A step cut by the time
+  limit (``truncated`` only) bootstraps, ``r + gamma max Q(s', .)``: the clock is not
+  part of the state, and the vessel could have sailed on.
+- **Duplicate pairs.** Several envs of one batch may visit the same ``(s, a)``. Their
+  targets ``y_1 .. y_m`` (all computed from the table before the batch) are averaged,
+  and ``Q(s, a)`` moves once, ``Q += alpha (mean(y) - Q)``. The mean of ``m``
+  independent samples of the Bellman target is again an unbiased sample of it, with
+  ``m`` times less variance, so this is eq. (1) with a less noisy target; with one
+  env, or no duplicates, it is eq. (1) exactly. (Applying the ``m`` updates one after
+  another instead would move ``Q(s, a)`` by ``1 - (1 - alpha)**m`` of the way, a
+  learning rate that depends on how many envs happened to collide.)
+
+Exploring starts (``QLearningConfig.exploring_starts``) start every episode on a
+uniformly drawn water cell with a water route to the berth instead of the map's starts.
+The optimal policy does not depend on where episodes start, so this changes how fast
+the table is filled in, not what it converges to; the score still comes from the real
+starts.
+
+Introduced in chapter 2, *Tabular Q-learning*.
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass
+from typing import Callable
+
+import numpy as np
+from tqdm.auto import tqdm
+
+from .env import DEFAULT_MAX_EPISODE_STEPS
+from .evaluation import Scorer, greedy_policy
+from .planning import _model
+from .schedules import LinearSchedule
+from .vector import BatchedPortEnv
+
+__all__ = ["QLearningConfig", "train_q_learning", "steps_to_near_optimal", "exploring_start_states"]
+
+
+@dataclass(frozen=True)
+class QLearningConfig:
+    """Hyperparameters of :func:`train_q_learning`; vary with ``dataclasses.replace``."""
+
+    n_envs: int = 32
+    """the number of episodes run side by side (one batched update per env step)"""
+    total_steps: int = 2_000_000
+    """env steps to train for, summed over all envs"""
+    alpha: float = 0.5
+    """the learning rate of eq. (1)"""
+    gamma: float = 0.99
+    """the discount factor. Not the paper's 0.9 (Table II): on the bundled port under
+    medium wind the optimal policy for gamma = 0.9 never docks. The berth is ~80-120
+    steps from the starts, its +10 is worth ~10 * 0.9**100 ~ 3e-4 by the time it is
+    reached, less than the discounted expansion penalties met on the way in, so the
+    optimum is to loiter in open water (value -0.1 / (1 - 0.9) = -1, score ~0.06 and
+    -1.5 from the two starts, success 0). gamma = 0.97 is the smallest of
+    (0.9, 0.95, 0.97, 0.98, 0.99) whose optimum docks; 0.99 scores >= 0.995"""
+    epsilon: Callable | None = None
+    """the exploration rate as a schedule of the global env step (see
+    :mod:`portdock.schedules`); None is ``LinearSchedule(1.0, 0.05,
+    exploration_fraction * total_steps)``"""
+    exploration_fraction: float = 0.5
+    """the fraction of ``total_steps`` over which the default epsilon falls to 0.05"""
+    q_init: float = 0.0
+    """the initial value of every Q(s, a). Rewards here are <= -0.1 per step but for the
+    berth, so a large ``q_init`` (e.g. the berth reward, 10, above every true value) is
+    *optimistic*: untried actions look better than tried ones, which drives systematic
+    exploration, and since every pair that is visited is corrected towards its true
+    value the optimal policy is unchanged"""
+    exploring_starts: bool = False
+    """start episodes on uniformly drawn water cells that reach the berth instead of the
+    map's starts (the optimum does not change; the score still uses the real starts)"""
+    eval_every: int = 50_000
+    """env steps between two exact evaluations of the greedy policy"""
+    stop_when_near_optimal: bool = False
+    """end training at the first evaluation that finds the greedy policy near-optimal"""
+    max_episode_steps: int = DEFAULT_MAX_EPISODE_STEPS
+    """the time limit of a training episode (its end is a truncation, not a terminal)"""
+
+
+def exploring_start_states(model) -> np.ndarray:
+    """States an exploring start may draw: water connected to the berth, minus the berth."""
+    reach = model.port_map.reachable().copy()
+    reach[model.port_map.goal] = False
+    return np.flatnonzero(reach.ravel())
+
+
+def train_q_learning(env, config: QLearningConfig = QLearningConfig(), seed: int = 0,
+                     progress: bool = True, *, scorer: Scorer | None = None):
+    """Tabular Q-learning, eq. (1), on ``config.n_envs`` copies of ``env``.
+
+    Args:
+        env: a :class:`portdock.PortDockingEnv` (wrapped or not) or its ``PortModel``.
+        config: the hyperparameters, :class:`QLearningConfig`.
+        seed: seeds ``np.random.default_rng(seed)``, which draws the agent's actions and
+            exploring starts and the seeds of the batched envs. The same seed gives the
+            same history (all but ``charts/SPS``, a wall-clock measurement).
+        progress: show a ``tqdm.auto`` progress bar.
+        scorer: a :class:`portdock.evaluation.Scorer` of ``env`` to reuse across runs
+            (building one runs value iteration); ``None`` builds it.
+
+    Returns:
+        ``(Q, history)``: the table ``(S, 4)`` (states ``row * W + col``) and a dict of
+        numpy arrays. Per finished episode: ``charts/episodic_return`` and
+        ``charts/episode_step`` (the global env step, summed over envs, at which the
+        batch step that ended it finished). Per evaluation: ``eval/step``,
+        ``eval/score`` and ``eval/success`` (``(n_evals, n_starts)``, from the Scorer
+        on the greedy policy), ``eval/near_optimal``, ``charts/epsilon`` and
+        ``charts/SPS`` (env steps per second since the start, evaluations included).
+    """
+    cfg = config
+    if cfg.n_envs < 1 or cfg.total_steps < 1 or cfg.eval_every < 1:
+        raise ValueError("n_envs, total_steps and eval_every must be positive")
+    if not 0.0 < cfg.alpha <= 1.0 or not 0.0 <= cfg.gamma <= 1.0:
+        raise ValueError(f"need 0 < alpha <= 1 and 0 <= gamma <= 1, got {cfg.alpha}, {cfg.gamma}")
+    model = _model(env)
+    scorer = Scorer(env) if scorer is None else scorer
+    epsilon = cfg.epsilon or LinearSchedule(1.0, 0.05, cfg.exploration_fraction * cfg.total_steps)
+    rng = np.random.default_rng(seed)
+    n, n_sa = cfg.n_envs, model.n_states * 4
+    venv = BatchedPortEnv(model, n, max_episode_steps=cfg.max_episode_steps)
+    states = venv.reset(seed=[int(x) for x in rng.integers(2**32, size=n)])
+    pool = exploring_start_states(model) if cfg.exploring_starts else None
+    if pool is not None:  # override the map's starts; BatchedPortEnv steps from .states
+        states = venv.states = pool[rng.integers(len(pool), size=n)]
+
+    q = np.full((model.n_states, 4), float(cfg.q_init))
+    q_flat = q.reshape(-1)  # a view: updates through it change q
+    hist = {k: [] for k in ("charts/episodic_return", "charts/episode_step", "eval/step",
+                            "eval/score", "eval/success", "eval/near_optimal",
+                            "charts/epsilon", "charts/SPS")}
+    start_time = time.perf_counter()
+    step, next_eval = 0, 0
+    n_iters = -(-cfg.total_steps // n)
+    bar = tqdm(total=n_iters * n, disable=not progress, desc="Q-learning", unit="step")
+
+    def evaluate():
+        result = scorer(greedy_policy(q))
+        hist["eval/step"].append(step)
+        hist["eval/score"].append(result.score)
+        hist["eval/success"].append(result.success)
+        hist["eval/near_optimal"].append(result.near_optimal)
+        hist["charts/epsilon"].append(epsilon(step))
+        hist["charts/SPS"].append(step / max(time.perf_counter() - start_time, 1e-9))
+        bar.set_postfix(score=np.round(result.score, 3).tolist(), refresh=False)
+        return result.near_optimal
+
+    for _ in range(n_iters):
+        if step >= next_eval:
+            next_eval += cfg.eval_every
+            if evaluate() and cfg.stop_when_near_optimal:
+                break
+        # epsilon-greedy; one uniform draw per env for explore?, the random action and
+        # four for breaking ties among the greedy actions at random
+        u = rng.random((n, 6))
+        q_s = q[states]
+        best = q_s == q_s.max(axis=1, keepdims=True)
+        greedy = np.where(best, u[:, 2:], -1.0).argmax(axis=1)
+        actions = np.where(u[:, 0] < epsilon(step), (u[:, 1] * 4).astype(np.int64), greedy)
+
+        states_next, rewards, terminated, truncated, info = venv.step(actions)
+        # eq. (1): the TD target r + gamma max_a' Q(s', a'); no bootstrap past a terminal
+        final = info["final_state"]
+        target = rewards + cfg.gamma * np.where(terminated, 0.0, q[final].max(axis=1))
+        # duplicate (s, a) pairs in the batch move once, towards their mean target
+        sa = states * 4 + actions
+        count = np.bincount(sa, minlength=n_sa)[sa]
+        target_sum = np.bincount(sa, weights=target, minlength=n_sa)[sa]
+        q_flat[sa] += cfg.alpha * (target_sum / count - q_flat[sa])
+
+        done = terminated | truncated
+        step += n
+        if done.any():
+            rows = np.flatnonzero(done)
+            hist["charts/episodic_return"].extend(info["episode_return"][rows].tolist())
+            hist["charts/episode_step"].extend([step] * len(rows))
+            if pool is not None:
+                states_next[rows] = pool[rng.integers(len(pool), size=len(rows))]
+                venv.states = states_next
+        states = states_next
+        bar.update(n)
+    else:
+        if not hist["eval/step"] or hist["eval/step"][-1] != step:
+            evaluate()
+    bar.close()
+    history = {k: np.asarray(v) for k, v in hist.items()}
+    return q, history
+
+
+def steps_to_near_optimal(history) -> int | None:
+    """The first ``eval/step`` at which the greedy policy was near-optimal, else ``None``."""
+    hits = np.flatnonzero(history["eval/near_optimal"])
+    return int(history["eval/step"][hits[0]]) if hits.size else None
