@@ -19,8 +19,8 @@ has its own replay buffer and random streams. The algorithm is the paper's Algor
 
 Two exploration aids keep the optimal policy unchanged and are off by default:
 *potential-based shaping* (Ng, Harada & Russell, 1999) adds
-``F = γ Φ(s') - Φ(s)`` with ``Φ(s) = -shaping * water_distance(s)`` to the training
-reward, and *exploring starts* begin episodes at random water cells. Scores are always
+``F = γ Φ(s') - Φ(s)`` to the training reward, with ``Φ = shaping *``
+:func:`distance_potential` (the value of sailing straight to the berth), and *exploring starts* begin episodes at random water cells. Scores are always
 taken on the environment's own reward from the map's own starts
 (:class:`portdock.evaluation.Scorer`).
 
@@ -48,7 +48,7 @@ from .replay import PrioritizedReplayBuffer, ReplayBuffer
 from .schedules import ExponentialSchedule, LinearSchedule, PaperEpsilon
 from .vector import BatchedPortEnv
 
-__all__ = ["DQNConfig", "DQN", "train_dqn", "first_near_optimal"]
+__all__ = ["DQNConfig", "DQN", "train_dqn", "first_near_optimal", "distance_potential"]
 
 
 @dataclass(frozen=True)
@@ -94,7 +94,7 @@ class DQNConfig:
     epsilon_fraction: float = 0.3
     """fraction of ``total_steps`` over which ε falls"""
     shaping: float = 0.0
-    """potential-based shaping scale: Φ(s) = -shaping * water distance to the berth"""
+    """potential-based shaping scale: Φ = shaping * distance_potential (0 = no shaping)"""
     exploring_starts: bool = False
     """start training episodes at uniformly random water cells instead of the map's starts"""
     # -- scale -------------------------------------------------------------------------
@@ -115,7 +115,11 @@ class DQNConfig:
     max_grad_norm: float = 10.0
     """gradient clipping per learner (global L2 norm)"""
     max_episode_steps: int = 400
-    """time limit of a training episode"""
+    """time limit under which policies are scored (the environment's)"""
+    train_episode_steps: int | None = None
+    """time limit of a training episode (None: ``max_episode_steps``); shorter episodes
+    restart more often, which with exploring starts spreads the data over the port.
+    Truncated transitions are bootstrapped, so this changes no optimal policy."""
     eval_every: int = 5_000
     """env steps per learner between exact evaluations of the greedy policy"""
 
@@ -148,6 +152,27 @@ class DQNConfig:
         data = json.loads(text)
         data["hidden"] = tuple(data["hidden"])
         return cls(**data)
+
+
+def distance_potential(model, gamma: float) -> np.ndarray:
+    """``(S,)`` the value of sailing straight to the berth along the shortest water path.
+
+    With ``d`` the water distance of a state, ``Φ(s) = Σ_{t<d-1} γ^t r_step +
+    γ^(d-1) (r_step + r_goal)``: what the vessel would earn with no wind and no expansion.
+    As a shaping potential it is policy-invariant like any other, and it makes the shaped
+    values ``Q* - Φ`` small and smooth, which a network fits more easily than ``Q*``.
+    Cells cut off from the berth get the value of the farthest reachable cell.
+    """
+    rw = model.rewards
+    dist = model.port_map.water_distance().ravel()
+    far = dist[np.isfinite(dist)].max()
+    d = np.where(np.isfinite(dist), dist, far)
+    if gamma < 1:
+        steps = rw.step * (1 - gamma ** np.maximum(d - 1, 0)) / (1 - gamma)
+    else:
+        steps = rw.step * np.maximum(d - 1, 0)
+    phi = steps + gamma ** np.maximum(d - 1, 0) * (rw.step + rw.goal)
+    return np.where(d == 0, 0.0, phi)
 
 
 def first_near_optimal(history: dict, consecutive: int = 3):
@@ -188,7 +213,8 @@ class DQN:
         model = self.env.model
         self.scorer = Scorer(self.env, horizon=cfg.max_episode_steps)
         starts = model.water_states() if cfg.exploring_starts else None
-        self.envs = BatchedPortEnv(model, M * n, cfg.max_episode_steps, start_states=starts)
+        self.envs = BatchedPortEnv(model, M * n, cfg.train_episode_steps or cfg.max_episode_steps,
+                                   start_states=starts)
         env_seeds = [int(np.random.SeedSequence([s, 0, i]).generate_state(1)[0]) for s in self.seeds for i in range(n)]
         self.states = self.envs.reset(seed=env_seeds).reshape(M, n)
         self.rngs = [np.random.default_rng([s, 1]) for s in self.seeds]
@@ -200,8 +226,7 @@ class DQN:
         self.target = copy.deepcopy(self.online)
         lr = cfg.learning_rate if learning_rates is None else learning_rates
         self.optimizer = StackedAdam(self.online.parameters(), lr)
-        dist = model.port_map.water_distance().ravel()
-        self.potential = -cfg.shaping * np.where(np.isfinite(dist), dist, dist[np.isfinite(dist)].max())
+        self.potential = cfg.shaping * distance_potential(model, cfg.gamma)
         self.epsilon = cfg.epsilon_schedule()
         self.step = 0  # env steps per learner
         self.updates = 0

@@ -45,7 +45,7 @@ from tqdm.auto import tqdm
 from .env import DEFAULT_MAX_EPISODE_STEPS
 from .evaluation import Scorer, greedy_policy
 from .planning import _model
-from .schedules import LinearSchedule
+from .schedules import ConstantSchedule, LinearSchedule
 from .vector import BatchedPortEnv
 
 __all__ = ["QLearningConfig", "train_q_learning", "steps_to_near_optimal", "exploring_start_states"]
@@ -59,8 +59,8 @@ class QLearningConfig:
     """the number of episodes run side by side (one batched update per env step)"""
     total_steps: int = 2_000_000
     """env steps to train for, summed over all envs"""
-    alpha: float = 0.5
-    """the learning rate of eq. (1)"""
+    alpha: float | Callable = 0.5
+    """the learning rate of eq. (1): a number, or a schedule of the global env step"""
     gamma: float = 0.99
     """the discount factor. Not the paper's 0.9 (Table II): on the bundled port under
     medium wind the optimal policy for gamma = 0.9 never docks. The berth is ~80-120
@@ -125,7 +125,8 @@ def train_q_learning(env, config: QLearningConfig = QLearningConfig(), seed: int
     cfg = config
     if cfg.n_envs < 1 or cfg.total_steps < 1 or cfg.eval_every < 1:
         raise ValueError("n_envs, total_steps and eval_every must be positive")
-    if not 0.0 < cfg.alpha <= 1.0 or not 0.0 <= cfg.gamma <= 1.0:
+    alpha = cfg.alpha if callable(cfg.alpha) else ConstantSchedule(cfg.alpha)
+    if not 0.0 < alpha(0) <= 1.0 or not 0.0 <= cfg.gamma <= 1.0:
         raise ValueError(f"need 0 < alpha <= 1 and 0 <= gamma <= 1, got {cfg.alpha}, {cfg.gamma}")
     model = _model(env)
     scorer = Scorer(env) if scorer is None else scorer
@@ -180,7 +181,7 @@ def train_q_learning(env, config: QLearningConfig = QLearningConfig(), seed: int
         sa = states * 4 + actions
         count = np.bincount(sa, minlength=n_sa)[sa]
         target_sum = np.bincount(sa, weights=target, minlength=n_sa)[sa]
-        q_flat[sa] += cfg.alpha * (target_sum / count - q_flat[sa])
+        q_flat[sa] += alpha(step) * (target_sum / count - q_flat[sa])
 
         done = terminated | truncated
         step += n
