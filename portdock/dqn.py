@@ -48,7 +48,7 @@ from .replay import PrioritizedReplayBuffer, ReplayBuffer
 from .schedules import ExponentialSchedule, LinearSchedule, PaperEpsilon
 from .vector import BatchedPortEnv
 
-__all__ = ["DQNConfig", "DQN", "train_dqn", "first_near_optimal", "distance_potential"]
+__all__ = ["DQNConfig", "DQN", "train_dqn", "first_near_optimal", "distance_potential", "chart_potential"]
 
 
 @dataclass(frozen=True)
@@ -94,7 +94,10 @@ class DQNConfig:
     epsilon_fraction: float = 0.3
     """fraction of ``total_steps`` over which ε falls"""
     shaping: float = 0.0
-    """potential-based shaping scale: Φ = shaping * distance_potential (0 = no shaping)"""
+    """potential-based shaping scale: Φ = shaping * potential (0 = no shaping)"""
+    potential: str = "distance"
+    """the shaping potential: "distance" (:func:`distance_potential`) or "chart"
+    (:func:`chart_potential`, the windless optimum on the known chart)"""
     exploring_starts: bool = False
     """start training episodes at uniformly random water cells instead of the map's starts"""
     # -- scale -------------------------------------------------------------------------
@@ -124,6 +127,8 @@ class DQNConfig:
     """env steps per learner between exact evaluations of the greedy policy"""
 
     def __post_init__(self):
+        if self.potential not in ("distance", "chart"):
+            raise ValueError(f"potential must be 'distance' or 'chart', got {self.potential!r}")
         if self.epsilon not in ("linear", "exponential", "paper"):
             raise ValueError(f"epsilon must be 'linear', 'exponential' or 'paper', got {self.epsilon!r}")
         for name in ("batch_size", "buffer_size", "total_steps", "n_envs", "eval_every", "target_update_period"):
@@ -173,6 +178,22 @@ def distance_potential(model, gamma: float) -> np.ndarray:
         steps = rw.step * np.maximum(d - 1, 0)
     phi = steps + gamma ** np.maximum(d - 1, 0) * (rw.step + rw.goal)
     return np.where(d == 0, 0.0, phi)
+
+
+def chart_potential(model, gamma: float) -> np.ndarray:
+    """``(S,)`` the optimal values on the known chart *without wind*.
+
+    The vessel knows its chart: land, berth and expansion penalties. What it does not
+    know is the wind. Value iteration on the windless port gives a potential whose shaped
+    values ``Q* - Φ`` are just the wind's correction. Policy-invariant like any
+    potential; the learner still has to find out what the wind does.
+    """
+    from . import planning
+    from .env import PortDockingEnv
+
+    calm = PortDockingEnv(model.port_map, wind="none", expansion_depth=model.depth, rewards=model.rewards)
+    values, _ = planning.value_iteration(calm, gamma)
+    return values
 
 
 def first_near_optimal(history: dict, consecutive: int = 3):
@@ -226,7 +247,8 @@ class DQN:
         self.target = copy.deepcopy(self.online)
         lr = cfg.learning_rate if learning_rates is None else learning_rates
         self.optimizer = StackedAdam(self.online.parameters(), lr)
-        self.potential = cfg.shaping * distance_potential(model, cfg.gamma)
+        potential = chart_potential if cfg.potential == "chart" else distance_potential
+        self.potential = cfg.shaping * potential(model, cfg.gamma) if cfg.shaping else np.zeros(model.n_states)
         self.epsilon = cfg.epsilon_schedule()
         self.step = 0  # env steps per learner
         self.updates = 0

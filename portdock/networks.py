@@ -37,8 +37,8 @@ def state_features(model: PortModel, kind: str = "fourier", n_frequencies: int =
     - ``"local"``: ``coords`` and the 5 x 5 obstacle / penalty window (see
       :func:`portdock.env.encode`).
     - ``"fourier"``: ``local`` plus ``sin`` and ``cos`` of ``pi 2^j x`` for each scaled
-      coordinate ``x`` and ``j < n_frequencies`` (2^5 = 32 half-periods across the port
-      resolve about one cell).
+      coordinate ``x`` and ``j < n_frequencies`` (with 6, the finest has 32 half-periods
+      across the port).
     - ``"onehot"``: one column per state (a table in disguise).
     """
     states = np.arange(model.n_states)

@@ -48,7 +48,7 @@ from .planning import _model
 from .schedules import ConstantSchedule, LinearSchedule
 from .vector import BatchedPortEnv
 
-__all__ = ["QLearningConfig", "train_q_learning", "steps_to_near_optimal", "exploring_start_states"]
+__all__ = ["QLearningConfig", "train_q_learning", "td_update", "steps_to_near_optimal", "exploring_start_states"]
 
 
 @dataclass(frozen=True)
@@ -63,12 +63,12 @@ class QLearningConfig:
     """the learning rate of eq. (1): a number, or a schedule of the global env step"""
     gamma: float = 0.99
     """the discount factor. Not the paper's 0.9 (Table II): on the bundled port under
-    medium wind the optimal policy for gamma = 0.9 never docks. The berth is ~80-120
-    steps from the starts, its +10 is worth ~10 * 0.9**100 ~ 3e-4 by the time it is
-    reached, less than the discounted expansion penalties met on the way in, so the
-    optimum is to loiter in open water (value -0.1 / (1 - 0.9) = -1, score ~0.06 and
-    -1.5 from the two starts, success 0). gamma = 0.97 is the smallest of
-    (0.9, 0.95, 0.97, 0.98, 0.99) whose optimum docks; 0.99 scores >= 0.995"""
+    medium wind the optimal policy for gamma = 0.9 never docks. The berth is 72 and 109
+    steps from the starts; discounted, its +10 is worth 3e-3 (east start) and 3e-5
+    (south-west start), less than the discounted expansion penalties met on the way in
+    (0.15 and 1.4e-3), so the optimum loiters in open water forever (value
+    -0.1 / (1 - 0.9) = -1, score 0.06 and -1.48, success 0). Every gamma <= 0.965 does
+    the same; 0.97 docks, and the optimum for 0.99 scores 0.998 and 0.996"""
     epsilon: Callable | None = None
     """the exploration rate as a schedule of the global env step (see
     :mod:`portdock.schedules`); None is ``LinearSchedule(1.0, 0.05,
@@ -76,11 +76,15 @@ class QLearningConfig:
     exploration_fraction: float = 0.5
     """the fraction of ``total_steps`` over which the default epsilon falls to 0.05"""
     q_init: float = 0.0
-    """the initial value of every Q(s, a). Rewards here are <= -0.1 per step but for the
-    berth, so a large ``q_init`` (e.g. the berth reward, 10, above every true value) is
-    *optimistic*: untried actions look better than tried ones, which drives systematic
-    exploration, and since every pair that is visited is corrected towards its true
-    value the optimal policy is unchanged"""
+    """the initial value of every Q(s, a). Initialising above the true values
+    (*optimism*) is a principled exploration aid: an untried action looks better than
+    the tried ones, so the greedy policy seeks it out, and since a visited pair is
+    corrected towards its true value the optimum is unchanged. Each step costs at least
+    0.1 and only the berth pays, so 0 is already optimistic where V* < 0: on the bundled
+    port (gamma 0.99) 62% of the water, everything more than 22 to 51 steps from the
+    berth. +10 (the berth reward) is optimistic everywhere; -10 (the value of loitering
+    forever, below V* >= -9.05) is pessimistic everywhere and leaves only epsilon's
+    dithering to find the berth"""
     exploring_starts: bool = False
     """start episodes on uniformly drawn water cells that reach the berth instead of the
     map's starts (the optimum does not change; the score still uses the real starts)"""
@@ -97,6 +101,28 @@ def exploring_start_states(model) -> np.ndarray:
     reach = model.port_map.reachable().copy()
     reach[model.port_map.goal] = False
     return np.flatnonzero(reach.ravel())
+
+
+def td_update(q, states, actions, rewards, next_states, terminated, alpha, gamma):
+    """Eq. (1) for a batch of transitions, in place on the table ``q`` ``(S, 4)``.
+
+    ``Q(s, a) += alpha (y - Q(s, a))`` with the TD target ``y = r + gamma max_a' Q(s', a')``,
+    or ``y = r`` where the transition ``terminated`` (a truncated one bootstraps: pass
+    ``terminated``, not ``terminated | truncated``). Every target is computed from the
+    table as it was before the batch. A pair that occurs ``m`` times in the batch moves
+    once, towards the mean of its ``m`` targets. Returns the TD errors ``y - Q(s, a)``.
+    """
+    if not q.flags.c_contiguous:
+        raise ValueError("td_update writes q in place and needs a C-contiguous table")
+    target = rewards + gamma * np.where(terminated, 0.0, q[next_states].max(axis=1))
+    q_flat = q.reshape(-1)  # a view: writing through it writes q
+    sa = states * 4 + actions
+    count = np.bincount(sa, minlength=q_flat.size)[sa]
+    target_mean = np.bincount(sa, weights=target, minlength=q_flat.size)[sa] / count
+    td_error = target - q_flat[sa]
+    # duplicates write the same value, so the fancy-index assignment is well defined
+    q_flat[sa] += alpha * (target_mean - q_flat[sa])
+    return td_error
 
 
 def train_q_learning(env, config: QLearningConfig = QLearningConfig(), seed: int = 0,
@@ -130,9 +156,9 @@ def train_q_learning(env, config: QLearningConfig = QLearningConfig(), seed: int
         raise ValueError(f"need 0 < alpha <= 1 and 0 <= gamma <= 1, got {cfg.alpha}, {cfg.gamma}")
     model = _model(env)
     scorer = Scorer(env) if scorer is None else scorer
-    epsilon = cfg.epsilon or LinearSchedule(1.0, 0.05, cfg.exploration_fraction * cfg.total_steps)
+    epsilon = cfg.epsilon if cfg.epsilon is not None else LinearSchedule(1.0, 0.05, cfg.exploration_fraction * cfg.total_steps)
     rng = np.random.default_rng(seed)
-    n, n_sa = cfg.n_envs, model.n_states * 4
+    n = cfg.n_envs
     venv = BatchedPortEnv(model, n, max_episode_steps=cfg.max_episode_steps)
     states = venv.reset(seed=[int(x) for x in rng.integers(2**32, size=n)])
     pool = exploring_start_states(model) if cfg.exploring_starts else None
@@ -140,7 +166,6 @@ def train_q_learning(env, config: QLearningConfig = QLearningConfig(), seed: int
         states = venv.states = pool[rng.integers(len(pool), size=n)]
 
     q = np.full((model.n_states, 4), float(cfg.q_init))
-    q_flat = q.reshape(-1)  # a view: updates through it change q
     hist = {k: [] for k in ("charts/episodic_return", "charts/episode_step", "eval/step",
                             "eval/score", "eval/success", "eval/near_optimal",
                             "charts/epsilon", "charts/SPS")}
@@ -174,14 +199,9 @@ def train_q_learning(env, config: QLearningConfig = QLearningConfig(), seed: int
         actions = np.where(u[:, 0] < epsilon(step), (u[:, 1] * 4).astype(np.int64), greedy)
 
         states_next, rewards, terminated, truncated, info = venv.step(actions)
-        # eq. (1): the TD target r + gamma max_a' Q(s', a'); no bootstrap past a terminal
-        final = info["final_state"]
-        target = rewards + cfg.gamma * np.where(terminated, 0.0, q[final].max(axis=1))
-        # duplicate (s, a) pairs in the batch move once, towards their mean target
-        sa = states * 4 + actions
-        count = np.bincount(sa, minlength=n_sa)[sa]
-        target_sum = np.bincount(sa, weights=target, minlength=n_sa)[sa]
-        q_flat[sa] += alpha(step) * (target_sum / count - q_flat[sa])
+        # eq. (1) on the whole batch; info["final_state"] is s' (before any autoreset)
+        td_update(q, states, actions, rewards, info["final_state"], terminated,
+                  alpha(step), cfg.gamma)
 
         done = terminated | truncated
         step += n

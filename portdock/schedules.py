@@ -25,16 +25,22 @@ from scipy.special import lambertw
 __all__ = ["ConstantSchedule", "LinearSchedule", "ExponentialSchedule", "PaperEpsilon"]
 
 
-def _out(value, t):
-    """A float for a scalar step, an array for an array of steps."""
-    return float(value) if np.ndim(t) == 0 else np.asarray(value, dtype=np.float64)
-
-
-def _steps(t) -> np.ndarray:
+def _steps(t):
+    """The step(s) as a float or a float array, checked to be >= 0."""
+    if isinstance(t, (int, float, np.integer, np.floating)):  # fast path: once per env step
+        t = float(t)
+        if t < 0:
+            raise ValueError(f"a schedule's step must be >= 0, got {t}")
+        return t
     t = np.asarray(t, dtype=np.float64)
     if np.any(t < 0):
         raise ValueError("a schedule's step must be >= 0")
     return t
+
+
+def _out(value, t):
+    """A float for a scalar step, an array for an array of steps."""
+    return float(value) if isinstance(t, float) else np.asarray(value, dtype=np.float64)
 
 
 class ConstantSchedule:
@@ -45,7 +51,7 @@ class ConstantSchedule:
 
     def __call__(self, t):
         t = _steps(t)
-        return _out(np.full(t.shape, self.value), t)
+        return self.value if isinstance(t, float) else np.full(t.shape, self.value)
 
     def __repr__(self) -> str:
         return f"ConstantSchedule(value={self.value:g})"
@@ -65,8 +71,8 @@ class LinearSchedule:
 
     def __call__(self, t):
         t = _steps(t)
-        frac = np.ones_like(t) if self.duration == 0 else np.minimum(t / self.duration, 1.0)
-        return _out(self.start + (self.end - self.start) * frac, t)
+        frac = np.minimum(t / self.duration, 1.0) if self.duration else np.ones_like(t)
+        return _out(self.start * (1.0 - frac) + self.end * frac, t)  # exact at both ends
 
     def __repr__(self) -> str:
         return f"LinearSchedule(start={self.start:g}, end={self.end:g}, duration={self.duration:g})"
@@ -143,12 +149,14 @@ class PaperEpsilon:
 
     def raw(self, step):
         """Eq. (7) at ``t = scale * step``, unclipped (it may exceed 1)."""
-        x = self.scale * _steps(step) + self.delta
-        return _out(x**3 / self.v * np.exp(-np.sqrt(x)), step)
+        t = _steps(step)
+        x = self.scale * t + self.delta
+        return _out(x**3 / self.v * np.exp(-np.sqrt(x)), t)
 
     def __call__(self, step):
         """``clip(raw(step), eps_min, eps_max)``: the exploration rate at ``step``."""
-        return _out(np.clip(self.raw(step), self.eps_min, self.eps_max), step)
+        t = _steps(step)
+        return _out(np.minimum(np.maximum(self.raw(t), self.eps_min), self.eps_max), t)
 
     @classmethod
     def fitted(cls, duration: float, eps_min: float = 0.01, eps_max: float = 1.0) -> "PaperEpsilon":

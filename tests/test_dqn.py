@@ -1,0 +1,166 @@
+"""DQN / Double DQN: targets of eq. (3) and (4), stacked networks, seeding, checkpoints."""
+
+import dataclasses
+
+import numpy as np
+import pytest
+import torch
+
+from portdock import PortDockingEnv, PortMap, planning
+from portdock.checkpoint import CheckpointError
+from portdock.dqn import DQN, DQNConfig, distance_potential, first_near_optimal
+from portdock.networks import StackedAdam, StackedQNetwork, clip_grad_norm_per_member
+
+SMALL = PortMap.from_ascii(
+    """
+    S.......
+    ..##....
+    ..#G....
+    ..#.....
+    ........
+    """
+)
+TINY = DQNConfig(gamma=0.95, learning_rate=3e-3, n_envs=4, batch_size=32, buffer_size=2_000,
+                 learning_starts=200, total_steps=2_000, eval_every=500, hidden=(32, 32),
+                 target_update_period=50, features="fourier")
+
+
+def small_env(**kw):
+    return PortDockingEnv(SMALL, wind="none", expansion_depth=0, **kw)
+
+
+def _set_constant_q(net: StackedQNetwork, values):
+    """Make every state's Q-values equal ``values`` (zero last-layer weights, given bias)."""
+    with torch.no_grad():
+        net.layers[-1].weight.zero_()
+        net.layers[-1].bias.copy_(torch.tensor(values, dtype=torch.float32).view(1, 1, -1))
+
+
+def test_double_dqn_target_differs_from_dqn_target_as_eq4_says():
+    env = small_env()
+    agent = DQN(env, dataclasses.replace(TINY, double=True), seeds=[0])
+    _set_constant_q(agent.online, [1.0, 3.0, 2.0, 0.0])   # online net picks a* = 1
+    _set_constant_q(agent.target, [5.0, 0.5, 4.0, 2.0])   # target net's max is 5, its value at a* is 0.5
+    r = torch.tensor([[0.25, -1.0]])
+    s2 = torch.tensor([[3, 9]])
+    done = torch.tensor([[0.0, 1.0]])
+    y_double = agent.td_targets(r, s2, done)
+    np.testing.assert_allclose(y_double.numpy(), [[0.25 + 0.95 * 0.5, -1.0]], rtol=1e-6)
+    agent_dqn = DQN(env, dataclasses.replace(TINY, double=False), seeds=[0])
+    agent_dqn.online.load_state_dict(agent.online.state_dict())
+    agent_dqn.target.load_state_dict(agent.target.state_dict())
+    y_dqn = agent_dqn.td_targets(r, s2, done)
+    np.testing.assert_allclose(y_dqn.numpy(), [[0.25 + 0.95 * 5.0, -1.0]], rtol=1e-6)
+    # no target network (eq. 2): bootstrap from the online net's own max, 3
+    agent_nt = DQN(env, dataclasses.replace(TINY, double=False, target_network=False), seeds=[0])
+    agent_nt.online.load_state_dict(agent.online.state_dict())
+    np.testing.assert_allclose(agent_nt.td_targets(r, s2, done).numpy(), [[0.25 + 0.95 * 3.0, -1.0]], rtol=1e-6)
+
+
+def test_stacked_members_are_independent_and_have_their_own_learning_rate():
+    feats = np.eye(6, dtype=np.float32)
+    net = StackedQNetwork(feats, seeds=[1, 2], hidden=(8,))
+    single = StackedQNetwork(feats, seeds=[2], hidden=(8,))
+    # member 1 of the stack starts exactly like a single network with the same seed
+    for a, b in zip(net.parameters(), single.parameters()):
+        torch.testing.assert_close(a[1], b[0])
+    opt = StackedAdam(net.parameters(), lr=[0.0, 1e-2])
+    before = [p.detach().clone() for p in net.parameters()]
+    states = torch.tensor([[0, 1, 2], [3, 4, 5]])
+    loss = net(states)[1].pow(2).sum()  # a loss of member 1 only
+    loss.backward()
+    for p in net.parameters():
+        assert torch.count_nonzero(p.grad[0]) == 0  # member 0 gets no gradient from member 1
+    opt.step()
+    for p, b in zip(net.parameters(), before):
+        torch.testing.assert_close(p[0], b[0])      # lr 0: member 0 unchanged
+        assert not torch.equal(p[1], b[1])
+    # per-member clipping: each member's norm is clipped on its own
+    for p in net.parameters():
+        p.grad = torch.ones_like(p)
+        p.grad[0] *= 1e-4
+    norms = clip_grad_norm_per_member(net.parameters(), max_norm=1.0)
+    after = sum(p.grad.pow(2).flatten(1).sum(1) for p in net.parameters()).sqrt()
+    assert after[0] == pytest.approx(float(norms[0]), rel=1e-5)  # small one untouched
+    assert after[1] == pytest.approx(1.0, rel=1e-4)
+
+
+def test_distance_potential_is_the_windless_value_on_a_corridor():
+    env = PortDockingEnv(PortMap.from_ascii("S....G"), wind="none", expansion_depth=0)
+    phi = distance_potential(env.model, gamma=0.9)
+    values, _ = planning.value_iteration(env, gamma=0.9)
+    np.testing.assert_allclose(phi[:5], values[:5], rtol=1e-9)
+    assert phi[5] == 0.0
+
+
+def _strip_timing(history):
+    return {k: v for k, v in history.items() if k not in ("eval/seconds", "charts/SPS")}
+
+
+def test_same_seed_gives_the_identical_history():
+    env = small_env()
+    h1 = DQN(env, TINY, seeds=[3]).run(progress=False)
+    h2 = DQN(env, TINY, seeds=[3]).run(progress=False)
+    assert _strip_timing(h1[0]) == _strip_timing(h2[0])
+    h3 = DQN(env, TINY, seeds=[4]).run(progress=False)
+    assert _strip_timing(h3[0]) != _strip_timing(h1[0])
+
+
+def test_checkpoint_round_trip_resumes_to_the_identical_history(tmp_path):
+    env = small_env()
+    straight = DQN(env, TINY, seeds=[0, 1]).run(progress=False)
+    first = DQN(env, TINY, seeds=[0, 1])
+    first.run(until=1_000, progress=False, checkpoint_path=tmp_path / "agent.pt")
+    resumed = DQN.load(tmp_path / "agent.pt", env)
+    assert resumed.step == 1_000
+    rest = resumed.run(progress=False)
+    for a, b in zip(straight, rest):
+        assert _strip_timing(a) == _strip_timing(b)
+
+
+def test_bad_checkpoints_raise_clear_errors_and_never_clobber_the_last_good_one(tmp_path, monkeypatch):
+    env = small_env()
+    agent = DQN(env, TINY, seeds=[0])
+    path = agent.save(tmp_path / "agent.pt")
+    good = path.read_bytes()
+    # another map
+    other = PortDockingEnv(PortMap.from_ascii("S..\n...\n..G"), wind="none", expansion_depth=0)
+    with pytest.raises(CheckpointError, match="another task"):
+        DQN.load(path, other)
+    # a truncated file
+    bad = tmp_path / "bad.pt"
+    bad.write_bytes(good[: len(good) // 2])
+    with pytest.raises(CheckpointError, match="not a readable checkpoint"):
+        DQN.load(bad, env)
+    with pytest.raises(CheckpointError, match="no checkpoint"):
+        DQN.load(tmp_path / "missing.pt", env)
+    # a save that fails half-way leaves the previous checkpoint intact
+    def failing_save(obj, f):
+        f.write(b"partial")
+        raise OSError("disk full")
+    monkeypatch.setattr(torch, "save", failing_save)
+    with pytest.raises(OSError, match="disk full"):
+        agent.save(path)
+    assert path.read_bytes() == good
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["agent.pt", "bad.pt"]
+
+
+def test_a_short_real_run_solves_a_small_map_exactly():
+    env = small_env()
+    cfg = dataclasses.replace(TINY, total_steps=8_000, shaping=1.0, exploring_starts=True,
+                              train_episode_steps=30, epsilon_fraction=0.3)
+    agent = DQN(env, cfg, seeds=[0])
+    history = agent.run(progress=False)[0]
+    policy = agent.greedy_policies()[0]
+    g = planning.evaluate_policy(env, policy, gamma=1.0)
+    np.testing.assert_allclose(g, agent.scorer.g_star, atol=1e-9)
+    assert first_near_optimal(history) is not None
+
+
+def test_config_validation_and_json_round_trip():
+    with pytest.raises(ValueError, match="epsilon"):
+        DQNConfig(epsilon="cosine")
+    with pytest.raises(ValueError, match="gamma"):
+        DQNConfig(gamma=1.5)
+    cfg = dataclasses.replace(TINY, hidden=(16,), beta_end=1.0)
+    assert DQNConfig.from_json(cfg.to_json()) == cfg
