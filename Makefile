@@ -26,6 +26,7 @@ unit: $(STAMP)
 
 benchmarks: $(STAMP)
 	$(BIN)/python benchmarks/env_throughput.py
+	$(BIN)/python benchmarks/replay.py
 
 clean:
 	rm -rf _build

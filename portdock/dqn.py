@@ -48,7 +48,8 @@ from .replay import PrioritizedReplayBuffer, ReplayBuffer
 from .schedules import ExponentialSchedule, LinearSchedule, PaperEpsilon
 from .vector import BatchedPortEnv
 
-__all__ = ["DQNConfig", "DQN", "train_dqn", "first_near_optimal", "distance_potential", "chart_potential"]
+__all__ = ["DQNConfig", "DQN", "train_dqn", "book_config", "first_near_optimal", "distance_potential",
+           "chart_potential"]
 
 
 @dataclass(frozen=True)
@@ -194,6 +195,22 @@ def chart_potential(model, gamma: float) -> np.ndarray:
     calm = PortDockingEnv(model.port_map, wind="none", expansion_depth=model.depth, rewards=model.rewards)
     values, _ = planning.value_iteration(calm, gamma)
     return values
+
+
+def book_config(**changes) -> DQNConfig:
+    """The settings the book's chapters use, with ``changes`` applied.
+
+    Deviations from Table II, each shown in a chapter: ``gamma=0.99`` (with 0.9 the
+    optimal discounted policy never docks, chapter 3), ``learning_rate=1e-3`` (1e-4 is
+    ten times slower to converge at this scale), exploring starts with 100-step training
+    episodes and shaping by the chart potential (plain ε-greedy from the map's starts does
+    not find the berth, chapter 3), a small MLP (64, 64) and 16 episodes per learner.
+    """
+    base = DQNConfig(gamma=0.99, learning_rate=1e-3, n_envs=16, batch_size=64, updates_per_iteration=2,
+                     hidden=(64, 64), target_update_period=250, exploring_starts=True, shaping=1.0,
+                     potential="chart", train_episode_steps=100, epsilon_fraction=0.3,
+                     total_steps=40_000, eval_every=1_000)
+    return dataclasses.replace(base, **changes)
 
 
 def first_near_optimal(history: dict, consecutive: int = 3):
@@ -364,7 +381,8 @@ class DQN:
             h["eval/score"].append(s.score.tolist())
             h["eval/success"].append(s.success.tolist())
             h["eval/near_optimal"].append(s.near_optimal)
-            h["eval/q_start"].append(q_all[m, starts].max(axis=-1).tolist())
+            # the net learns Q* - Φ; adding Φ back puts its estimate on the env's own scale
+            h["eval/q_start"].append((q_all[m, starts].max(axis=-1) + self.potential[starts]).tolist())
             h["charts/epsilon"].append(float(self.epsilon(self.step)))
             h["charts/learning_rate"].append(float(self.optimizer.lr[m]))
             h["losses/td_loss"].append(float(self._loss_sum[m] / max(self._loss_count, 1)))

@@ -29,6 +29,7 @@ __all__ = [
     "generate",
     "BUNDLED_STARTS",
     "BUNDLED_GOAL",
+    "training_harbour",
 ]
 
 Cell = tuple[int, int]
@@ -279,6 +280,32 @@ def bundled() -> PortMap:
         cell_size=BUNDLED_CELL_SIZE,
         name="marina",
     )
+
+
+# -- a small harbour for quick experiments --------------------------------------------
+TRAINING_HARBOUR = """
+##################
+##################
+#....#....#......#
+#....#....#......#
+#....#..G.#......#
+#....#....#......#
+#.................
+#.................
+#######.....######
+..................
+S................S
+..................
+"""
+
+
+def training_harbour() -> PortMap:
+    """A 12 x 18 harbour (basin, two piers, a breakwater gap, two starts outside).
+
+    Small enough that a DQN learns it in seconds, so the learners' chapters can compare
+    variants over several seeds; the bundled marina is the benchmark.
+    """
+    return PortMap.from_ascii(TRAINING_HARBOUR, name="training harbour")
 
 
 # -- the seeded generator ------------------------------------------------------------

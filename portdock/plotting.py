@@ -17,7 +17,7 @@ from matplotlib.colors import ListedColormap
 from .maps import PortMap
 from .wind import DIRECTIONS, LEVELS, WindField
 
-__all__ = ["plot_map", "plot_wind", "plot_paths", "plot_values", "plot_policy"]
+__all__ = ["plot_map", "plot_wind", "plot_paths", "plot_values", "plot_policy", "plot_learning_curves"]
 
 WATER, LAND = "#2b5d8c", "#efe9d2"
 LEVEL_COLOURS = {"none": "#ffffff", "low": "#ffe08a", "medium": "#ffa94d", "high": "#e8590c"}
@@ -135,3 +135,24 @@ def plot_policy(policy: np.ndarray, port_map: PortMap, ax=None, spacing: int = 2
     ax.quiver(cc[keep], rr[keep], d[..., 1][keep], d[..., 0][keep], angles="xy",
               scale_units="xy", scale=1.4, color=colour, width=0.003)
     return _finish(ax, port_map, None)
+
+
+def plot_learning_curves(histories, label=None, ax=None, colour=None, key="eval/score"):
+    """Median (line) and interquartile range (band) over seeds of a learner's exact score.
+
+    ``histories`` are the per-seed dicts a trainer returns; the score at each evaluation
+    is the worse of the starts, so a curve at 1 means optimal from every start.
+    """
+    ax = _axes(ax)
+    steps = np.asarray(histories[0]["eval/step"])
+    scores = np.array([np.min(np.asarray(h[key]), axis=1) for h in histories])
+    q1, med, q3 = np.percentile(scores, [25, 50, 75], axis=0)
+    (line,) = ax.plot(steps, med, label=label, color=colour)
+    ax.fill_between(steps, q1, q3, color=line.get_color(), alpha=0.25)
+    ax.set_xlabel("env steps per learner")
+    ax.set_ylabel("exact score (worst start)")
+    ax.axhline(0.98, color="0.5", linestyle=":", linewidth=1)
+    ax.set_ylim(min(-0.1, float(np.nanmin(q1)) - 0.05), 1.05)
+    if label:
+        ax.legend(fontsize=8)
+    return ax

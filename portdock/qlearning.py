@@ -83,7 +83,7 @@ class QLearningConfig:
     0.1 and only the berth pays, so 0 is already optimistic where V* < 0: on the bundled
     port (gamma 0.99) 62% of the water, everything more than 22 to 51 steps from the
     berth. +10 (the berth reward) is optimistic everywhere; -10 (the value of loitering
-    forever, below V* >= -9.05) is pessimistic everywhere and leaves only epsilon's
+    forever, below every V*, which is at least -9.05) is pessimistic everywhere and leaves only epsilon's
     dithering to find the berth"""
     exploring_starts: bool = False
     """start episodes on uniformly drawn water cells that reach the berth instead of the
@@ -141,9 +141,9 @@ def train_q_learning(env, config: QLearningConfig = QLearningConfig(), seed: int
 
     Returns:
         ``(Q, history)``: the table ``(S, 4)`` (states ``row * W + col``) and a dict of
-        numpy arrays. Per finished episode: ``charts/episodic_return`` and
-        ``charts/episode_step`` (the global env step, summed over envs, at which the
-        batch step that ended it finished). Per evaluation: ``eval/step``,
+        numpy arrays. Per finished episode: ``charts/episodic_return`` (from wherever
+        the episode started) and ``charts/episode_step`` (the global env step, summed
+        over envs, at which the batch step that ended it finished). Per evaluation: ``eval/step``,
         ``eval/score`` and ``eval/success`` (``(n_evals, n_starts)``, from the Scorer
         on the greedy policy), ``eval/near_optimal``, ``charts/epsilon`` and
         ``charts/SPS`` (env steps per second since the start, evaluations included).
@@ -156,7 +156,9 @@ def train_q_learning(env, config: QLearningConfig = QLearningConfig(), seed: int
         raise ValueError(f"need 0 < alpha <= 1 and 0 <= gamma <= 1, got {cfg.alpha}, {cfg.gamma}")
     model = _model(env)
     scorer = Scorer(env) if scorer is None else scorer
-    epsilon = cfg.epsilon if cfg.epsilon is not None else LinearSchedule(1.0, 0.05, cfg.exploration_fraction * cfg.total_steps)
+    epsilon = cfg.epsilon
+    if epsilon is None:
+        epsilon = LinearSchedule(1.0, 0.05, cfg.exploration_fraction * cfg.total_steps)
     rng = np.random.default_rng(seed)
     n = cfg.n_envs
     venv = BatchedPortEnv(model, n, max_episode_steps=cfg.max_episode_steps)
@@ -190,8 +192,8 @@ def train_q_learning(env, config: QLearningConfig = QLearningConfig(), seed: int
             next_eval += cfg.eval_every
             if evaluate() and cfg.stop_when_near_optimal:
                 break
-        # epsilon-greedy; one uniform draw per env for explore?, the random action and
-        # four for breaking ties among the greedy actions at random
+        # epsilon-greedy. Six uniforms per env: explore or not, the random action, and
+        # four to break ties between equally valued greedy actions at random
         u = rng.random((n, 6))
         q_s = q[states]
         best = q_s == q_s.max(axis=1, keepdims=True)
@@ -214,9 +216,8 @@ def train_q_learning(env, config: QLearningConfig = QLearningConfig(), seed: int
                 venv.states = states_next
         states = states_next
         bar.update(n)
-    else:
-        if not hist["eval/step"] or hist["eval/step"][-1] != step:
-            evaluate()
+    if hist["eval/step"][-1] != step:  # the final table, unless just evaluated
+        evaluate()
     bar.close()
     history = {k: np.asarray(v) for k, v in hist.items()}
     return q, history

@@ -81,12 +81,13 @@ class LinearSchedule:
 class ExponentialSchedule:
     """``end + (start - end) * decay**t``: ``start`` at step 0, approaching ``end`` geometrically.
 
-    ``decay`` in (0, 1]; the distance to ``end`` halves every ``ln 2 / -ln(decay)`` steps.
+    ``decay`` in [0, 1]; the distance to ``end`` halves every ``ln 2 / -ln(decay)`` steps
+    (``decay = 0`` is ``start`` at step 0 and ``end`` after it).
     """
 
     def __init__(self, start: float, end: float, decay: float):
-        if not 0.0 < decay <= 1.0:
-            raise ValueError(f"decay must be in (0, 1], got {decay}")
+        if not 0.0 <= decay <= 1.0:
+            raise ValueError(f"decay must be in [0, 1], got {decay}")
         self.start, self.end, self.decay = float(start), float(end), float(decay)
 
     def __call__(self, t):

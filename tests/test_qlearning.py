@@ -116,14 +116,15 @@ def test_converges_to_value_iteration_on_a_walled_map():
     np.testing.assert_allclose(q_star[water, greedy[water]], v_star[water], atol=1e-9)
 
 
-def test_epsilon_greedy_from_the_starts_finds_the_optimal_route(corridor):
+def test_epsilon_greedy_from_the_starts_finds_the_optimal_route():
     # on-policy exploration (no exploring starts, the default decaying epsilon)
     env = make_env(PortMap.from_ascii(WALLED))
     cfg = QLearningConfig(n_envs=8, total_steps=20_000, gamma=0.95, eval_every=5_000)
     q, hist = train_q_learning(env, cfg, seed=2, progress=False)
     scorer = Scorer(env)
     result = scorer(greedy_policy(q))
-    np.testing.assert_allclose(result.returns, scorer.g_star, atol=1e-9)  # 6 steps: 10 - 0.6
+    # 7 steps by either route round the wall: 10 - 7 * 0.1
+    np.testing.assert_allclose(result.returns, [9.3], atol=1e-9)
     assert result.near_optimal and hist["eval/near_optimal"][-1]
 
 

@@ -37,6 +37,8 @@ def test_exponential_schedule():
     assert s(3) == pytest.approx(0.1 + 0.9 / 8)
     assert s(10_000) == pytest.approx(0.1)
     np.testing.assert_allclose(s(np.array([0, 1, 2])), [1.0, 0.55, 0.325])
+    jump = ExponentialSchedule(1.0, 0.2, 0.0)  # 0**0 = 1: start, then end at once
+    assert jump(0) == 1.0 and jump(1) == pytest.approx(0.2)
 
 
 def test_scalar_step_gives_a_float_and_array_step_an_array():
