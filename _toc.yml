@@ -6,3 +6,11 @@ parts:
     numbered: true
     chapters:
       - file: book/01_port_grid_world
+  - caption: The learners
+    numbered: true
+    chapters:
+      - file: book/02_tabular_q_learning
+      - file: book/03_dqn
+      - file: book/04_double_dqn
+      - file: book/05_prioritized_replay
+      - file: book/06_dynamic_epsilon

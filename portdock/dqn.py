@@ -132,6 +132,8 @@ class DQNConfig:
             raise ValueError(f"potential must be 'distance' or 'chart', got {self.potential!r}")
         if self.epsilon not in ("linear", "exponential", "paper"):
             raise ValueError(f"epsilon must be 'linear', 'exponential' or 'paper', got {self.epsilon!r}")
+        if self.epsilon in ("paper", "exponential") and self.epsilon_end <= 0:
+            raise ValueError(f"the {self.epsilon} schedule never reaches 0: give epsilon_end > 0")
         for name in ("batch_size", "buffer_size", "total_steps", "n_envs", "eval_every", "target_update_period"):
             if getattr(self, name) < 1:
                 raise ValueError(f"{name} must be at least 1, got {getattr(self, name)}")
@@ -218,14 +220,16 @@ def first_near_optimal(history: dict, consecutive: int = 3):
 
     Greedy policies flip in and out of near-optimal, so a run counts only once it has been
     near-optimal for ``consecutive`` evaluations in a row; the returned dict describes the
-    last of them: ``{"step", "updates", "seconds", "index"}``.
+    last of them: ``{"step", "updates", "seconds", "index"}`` (``None`` where the history
+    does not record updates or seconds, as tabular Q-learning's).
     """
     run = 0
     for i, ok in enumerate(history["eval/near_optimal"]):
         run = run + 1 if ok else 0
         if run >= consecutive:
-            return {"step": history["eval/step"][i], "updates": history["eval/updates"][i],
-                    "seconds": history["eval/seconds"][i], "index": i}
+            return {"step": history["eval/step"][i], "index": i,
+                    "updates": history["eval/updates"][i] if "eval/updates" in history else None,
+                    "seconds": history["eval/seconds"][i] if "eval/seconds" in history else None}
     return None
 
 
@@ -392,13 +396,15 @@ class DQN:
 
     # -- the loop --------------------------------------------------------------------
     def run(self, until: int | None = None, progress: bool = True, stop_when_near_optimal: bool = False,
-            checkpoint_path=None, checkpoint_every: int | None = None) -> list[dict]:
+            checkpoint_path=None, checkpoint_every: int | None = None, callback=None) -> list[dict]:
         """Train until ``until`` env steps per learner (default ``total_steps``).
 
         Evaluates every ``eval_every`` steps; with ``stop_when_near_optimal`` stops once
         every learner counts as near-optimal (:func:`first_near_optimal`). With
         ``checkpoint_path`` saves a checkpoint every ``checkpoint_every`` steps and at the
-        end. Returns the histories, one per learner.
+        end. ``callback(agent)`` runs after every iteration (Population Based Training
+        hooks in here); a true return value stops training. Returns the histories, one
+        per learner.
         """
         cfg = self.config
         until = cfg.total_steps if until is None else int(until)
@@ -414,8 +420,11 @@ class DQN:
             if self.step >= cfg.learning_starts:
                 for _ in range(cfg.updates_per_iteration):
                     self.update()
+            stop = callback is not None and bool(callback(self))
             self.seconds += time.perf_counter() - tick
             bar.update(cfg.n_envs)
+            if stop:
+                break
             if self.step >= next_eval:
                 sps = (self.step - s0) * self.members / max(time.perf_counter() - t0, 1e-9)
                 self.evaluate(sps)

@@ -8,7 +8,9 @@ where ``G`` is the exact expected *undiscounted* episode return of the environme
 reward within the time limit (:func:`portdock.planning.policy_statistics` with
 ``gamma=1``), ``G_star`` the optimal policy's and ``G_rand`` the uniform-random policy's.
 A score of 1 is optimal, 0 is no better than chance. A policy is *near-optimal* when its
-score is at least 0.98 from every start and it docks with probability at least 0.99.
+score is at least 0.98 from every start and it docks with probability at least 0.99 (or,
+on a port where even the optimal policy docks less often, at least as often as the
+optimum less 0.01).
 
 Introduced in chapter 1, *The port as a grid world*; used by every learner's chapter.
 """
@@ -60,6 +62,8 @@ class Scorer:
         self.optimal_values, self.optimal_policy = planning.value_iteration(env, optimum_gamma)
         self.g_star = planning.evaluate_policy(env, self.optimal_policy, 1.0, horizon)
         self.g_rand = planning.evaluate_policy(env, planning.uniform_policy(env), 1.0, horizon)
+        optimum = planning.policy_statistics(env, self.optimal_policy, 1.0, horizon)
+        self.success_threshold = np.minimum(NEAR_OPTIMAL_SUCCESS, optimum.success - 0.01)
         if np.any(self.g_star - self.g_rand <= 0):
             raise ValueError("the optimal policy is no better than random here; the score is undefined")
 
@@ -67,7 +71,7 @@ class Scorer:
         """Exact score of a deterministic ``(S,)`` or stochastic ``(S, 4)`` policy."""
         stats = planning.policy_statistics(self.env, policy, 1.0, self.horizon)
         score = (stats.returns - self.g_rand) / (self.g_star - self.g_rand)
-        near = bool(np.all(score >= NEAR_OPTIMAL_SCORE) and np.all(stats.success >= NEAR_OPTIMAL_SUCCESS))
+        near = bool(np.all(score >= NEAR_OPTIMAL_SCORE) and np.all(stats.success >= self.success_threshold))
         return Score(score, stats.returns, stats.success, near)
 
     def __repr__(self) -> str:

@@ -112,12 +112,16 @@ def plot_paths(paths, labels=None, ax=None, colours=None, linewidth: float = 2.0
     return ax
 
 
-def plot_values(values: np.ndarray, port_map: PortMap, ax=None, title=None, cmap="viridis"):
-    """A per-state quantity (``(S,)`` or ``(H, W)``) as a heat map, land blanked out."""
+def plot_values(values: np.ndarray, port_map: PortMap, ax=None, title=None, cmap="viridis",
+                vmin=None, vmax=None):
+    """A per-state quantity (``(S,)`` or ``(H, W)``) as a heat map, land blanked out.
+
+    ``vmin``/``vmax`` fix the colour scale, so that several panels can share one.
+    """
     ax = _axes(ax)
     grid = np.asarray(values, dtype=float).reshape(port_map.shape)
     grid = np.where(port_map.land, np.nan, grid)
-    im = ax.imshow(grid, cmap=cmap, interpolation="nearest")
+    im = ax.imshow(grid, cmap=cmap, interpolation="nearest", vmin=vmin, vmax=vmax)
     ax.figure.colorbar(im, ax=ax, fraction=0.035, pad=0.02)
     ax.imshow(np.where(port_map.land, 1.0, np.nan), cmap=ListedColormap([LAND]),
               interpolation="nearest")
@@ -152,7 +156,11 @@ def plot_learning_curves(histories, label=None, ax=None, colour=None, key="eval/
     ax.set_xlabel("env steps per learner")
     ax.set_ylabel("exact score (worst start)")
     ax.axhline(0.98, color="0.5", linestyle=":", linewidth=1)
-    ax.set_ylim(min(-0.1, float(np.nanmin(q1)) - 0.05), 1.05)
+    lower = min(-0.1, float(np.nanmin(q1)) - 0.05)
+    if getattr(ax, "_portdock_curves", False):  # several curves on one axis: never clip one
+        lower = min(lower, ax.get_ylim()[0])
+    ax._portdock_curves = True
+    ax.set_ylim(lower, 1.05)
     if label:
         ax.legend(fontsize=8)
     return ax

@@ -1,0 +1,347 @@
+"""Env steps, gradient updates and seconds until each learner's greedy policy counts as near-optimal.
+
+Everything runs on the bundled marina (``portdock.maps.bundled()``, 2 539 water cells)
+under medium wind. The learners:
+
+- ``q``: tabular Q-learning (:func:`portdock.qlearning.train_q_learning`), 128 episodes
+  side by side, ``alpha = LinearSchedule(0.5, 0.05, 2e6)``, ``epsilon = 0.1``, ``Q0 = 0``;
+- ``dqn``: DQN, ``book_config(double=False, prioritized=False)``;
+- ``ddqn``: Double DQN, ``book_config(prioritized=False)``;
+- ``ddqn_per``: Double DQN with prioritized replay, ``book_config()``.
+
+The DQN learners use the book's settings (:func:`portdock.dqn.book_config`) with
+``total_steps`` set to the budget (``--max-steps``) and ``eval_every`` 5 000; ``--set``
+changes any other field for all of them (``--set hidden=256,256``). A run *counts* as
+near-optimal once its greedy policy has been near-optimal (:class:`portdock.evaluation.Scorer`:
+score >= 0.98 and docking probability >= 0.99 from every start) at 3 evaluations in a
+row (:func:`portdock.dqn.first_near_optimal`); the figures are those of the third. Every
+seed is trained alone, so its seconds are its own; then all seeds of ``--stacked`` are
+trained once more stacked in one :class:`portdock.dqn.DQN` object, to show what ``M``
+seeds cost together against one::
+
+    python benchmarks/convergence.py            # full run (see --help for the budget)
+    python benchmarks/convergence.py --quick    # smoke run, under 2 minutes
+    python benchmarks/convergence.py --learners ddqn_per --set hidden=256,256
+
+Seconds are given three ways: ``train s``, the wall clock of collecting and learning
+only (``history["eval/seconds"]``; evaluations excluded), ``wall s``, everything since
+the start of training, evaluations included, and ``CPU s``, the process's CPU time over
+the same span (less sensitive to other programs sharing the cores). Medians treat a seed
+that did not get there as slower than every seed that did (a censored sample); a median
+that falls on such a seed is "not reached". Torch runs on ``--threads`` threads (default
+1: on a loaded 2-core machine, two threads spin against each other and the same run takes
+tens of times longer). Nothing is asserted, since timings depend on the machine.
+"""
+
+from __future__ import annotations
+
+import argparse
+import dataclasses
+import os
+import platform
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+import torch
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1]))  # run from a checkout
+import portdock  # noqa: E402
+from portdock import maps  # noqa: E402
+from portdock.dqn import DQN, DQNConfig, book_config, first_near_optimal  # noqa: E402
+from portdock.evaluation import Scorer  # noqa: E402
+from portdock.qlearning import QLearningConfig, train_q_learning  # noqa: E402
+from portdock.schedules import ConstantSchedule, LinearSchedule  # noqa: E402
+
+WIND = "medium"
+CONSECUTIVE = 3  # evaluations in a row that make a run count as near-optimal
+#: The learners: name -> (label, changes to book_config, or None for tabular Q-learning)
+LEARNERS = {
+    "q": ("tabular Q-learning", None),
+    "dqn": ("DQN", {"double": False, "prioritized": False}),
+    "ddqn": ("Double DQN", {"double": True, "prioritized": False}),
+    "ddqn_per": ("Double DQN + PER", {"double": True, "prioritized": True}),
+}
+#: The issue's target for Double DQN + PER (printed, not checked).
+TARGET_SECONDS, TARGET_STEPS = 60.0, 200_000
+
+
+def load() -> str:
+    """The 1-minute load average, to read next to a timing."""
+    return f"{os.getloadavg()[0]:.1f}"
+
+
+class TimedScorer:
+    """A :class:`Scorer` that notes the clock at every call and can count runs of hits.
+
+    ``marks[i]`` is ``(wall, cpu, eval_wall, eval_cpu)`` at the end of call ``i``: seconds
+    since :meth:`start` and the part of them spent in this scorer. With ``consecutive``,
+    a result says ``near_optimal`` only once the policy has been near-optimal that many
+    calls in a row, so ``train_q_learning(..., stop_when_near_optimal=True)`` stops where
+    :func:`first_near_optimal` would count the run; the true flags are kept in ``hits``.
+    """
+
+    def __init__(self, scorer: Scorer, consecutive: int | None = None):
+        self.scorer, self.consecutive = scorer, consecutive
+        self.start()
+
+    def start(self) -> None:
+        self.w0, self.c0 = time.perf_counter(), time.process_time()
+        self.eval_wall = self.eval_cpu = 0.0
+        self.marks, self.hits, self._run = [], [], 0
+
+    def __call__(self, policy):
+        w, c = time.perf_counter(), time.process_time()
+        result = self.scorer(policy)
+        w1, c1 = time.perf_counter(), time.process_time()
+        self.eval_wall += w1 - w
+        self.eval_cpu += c1 - c
+        self.marks.append((w1 - self.w0, c1 - self.c0, self.eval_wall, self.eval_cpu))
+        self.hits.append(result.near_optimal)
+        self._run = self._run + 1 if result.near_optimal else 0
+        if self.consecutive is None:
+            return result
+        return result._replace(near_optimal=self._run >= self.consecutive)
+
+
+def outcome(steps, updates, scores, hits, marks, train_seconds, end_step) -> dict:
+    """One run's figures from its per-evaluation records."""
+    worst = np.array([np.min(s) for s in scores])
+    best = int(np.argmax(worst))
+    out = {"reached": False, "best": float(worst[best]), "best_scores": np.round(scores[best], 3).tolist(),
+           "best_step": int(steps[best]), "end_step": int(end_step), "load": load(),
+           "end_wall": marks[-1][0] if marks else float("nan")}
+    hit = first_near_optimal({"eval/near_optimal": hits, "eval/step": steps, "eval/updates": updates,
+                              "eval/seconds": train_seconds}, CONSECUTIVE)
+    if hit is not None:
+        i = hit["index"]
+        out.update(reached=True, step=int(hit["step"]), updates=int(hit["updates"]), train_s=float(hit["seconds"]),
+                   wall_s=marks[i][0], cpu_s=marks[i][1])
+    return out
+
+
+# -- the learners ------------------------------------------------------------------
+def run_q_learning(env, scorer: Scorer, seed: int, budget: int, eval_every: int) -> dict:
+    """Tabular Q-learning with the recommended settings, stopped once it counts."""
+    cfg = QLearningConfig(n_envs=128, total_steps=budget, alpha=LinearSchedule(0.5, 0.05, 2e6),
+                          epsilon=ConstantSchedule(0.1), q_init=0.0, eval_every=eval_every,
+                          stop_when_near_optimal=True)
+    timed = TimedScorer(scorer, consecutive=CONSECUTIVE)
+    _, h = train_q_learning(env, cfg, seed=seed, progress=False, scorer=timed)
+    steps = h["eval/step"].tolist()
+    updates = [s // cfg.n_envs for s in steps]  # one batched table update per step of the 128 episodes
+    train = [m[0] - m[2] for m in timed.marks]  # wall clock minus the evaluations so far
+    return outcome(steps, updates, h["eval/score"], timed.hits, timed.marks, train, steps[-1])
+
+
+def dqn_config(learner: str, budget: int, eval_every: int, overrides: dict) -> DQNConfig:
+    """The book's settings for ``learner`` with the budget, the eval period and ``--set``."""
+    return book_config(total_steps=budget, eval_every=eval_every, **LEARNERS[learner][1], **overrides)
+
+
+def run_dqn(env, cfg: DQNConfig, seeds: list[int]) -> tuple[list[dict], dict]:
+    """Train ``seeds`` in one :class:`DQN` object until all count or the budget ends."""
+    w, c = time.perf_counter(), time.process_time()
+    agent = DQN(env, cfg, seeds=seeds)
+    setup = time.perf_counter() - w, time.process_time() - c
+    timed = TimedScorer(agent.scorer)
+    agent.scorer = timed
+    timed.start()
+    agent.run(progress=False, stop_when_near_optimal=True)
+    total = {"wall_s": time.perf_counter() - timed.w0, "cpu_s": time.process_time() - timed.c0,
+             "train_s": agent.seconds, "steps": agent.step, "updates": agent.updates, "setup_s": setup[0],
+             "load": load()}
+    M, results = len(seeds), []
+    for m, h in enumerate(agent.histories):
+        marks = timed.marks[m::M]  # the scorer is called once per member per evaluation
+        results.append(outcome(h["eval/step"], h["eval/updates"], h["eval/score"], h["eval/near_optimal"],
+                               marks, h["eval/seconds"], agent.step))
+    return results, total
+
+
+# -- the report --------------------------------------------------------------------
+def censored(values: list[float | None]) -> tuple[float, float, float]:
+    """Median, min and max where ``None`` (not reached) is slower than everything else."""
+    x = np.sort([np.inf if v is None else v for v in values])
+    n = len(x)
+    med = x[n // 2] if n % 2 else 0.5 * (x[n // 2 - 1] + x[n // 2])
+    return med, x[0], x[-1]
+
+
+def fmt(value: float, kind: str) -> str:
+    if not np.isfinite(value):
+        return "n.r."
+    if kind == "int":
+        return f"{value:,.0f}"
+    return f"{value:.1f}"
+
+
+def summary_cells(runs: list[dict], key: str, kind: str) -> str:
+    med, lo, hi = censored([r[key] if r["reached"] else None for r in runs])
+    if len(runs) == 1 or not np.isfinite(lo):
+        return fmt(med, kind)
+    return f"{fmt(med, kind)} [{fmt(lo, kind)}-{fmt(hi, kind)}]"
+
+
+def print_seed(label: str, seed: int, r: dict) -> None:
+    if r["reached"]:
+        what = (f"near-optimal at {r['step']:>9,} steps, {r['updates']:>7,} updates, train {r['train_s']:7.1f} s, "
+                f"wall {r['wall_s']:7.1f} s, CPU {r['cpu_s']:7.1f} s")
+    else:
+        what = (f"not reached within {r['end_step']:,} steps (wall {r['end_wall']:.1f} s); best worst-start score "
+                f"{r['best']:.3f} {r['best_scores']} at step {r['best_step']:,}")
+    print(f"  {label:<20} seed {seed}: {what}  [load {r['load']}]", flush=True)
+
+
+def parse_overrides(items: list[str]) -> dict:
+    """``--set key=value`` pairs as DQNConfig changes, each value cast to its field's type."""
+    fields = {f.name: f for f in dataclasses.fields(DQNConfig)}
+    base = book_config()
+    out = {}
+    for item in items:
+        key, _, text = item.partition("=")
+        if key not in fields:
+            raise SystemExit(f"--set: DQNConfig has no field {key!r}")
+        default = getattr(base, key)
+        if key == "hidden":
+            value = tuple(int(v) for v in text.split(",") if v)
+        elif isinstance(default, bool):
+            value = text.lower() in ("1", "true", "yes")
+        elif isinstance(default, (int, float)) and text.lower() != "none":
+            value = type(default)(float(text)) if isinstance(default, int) else float(text)
+        elif text.lower() == "none":
+            value = None
+        else:
+            value = text
+        out[key] = value
+    return out
+
+
+def main(argv=None) -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--quick", action="store_true", help="a smoke run: 2 seeds, small budgets")
+    parser.add_argument("--seeds", type=int, default=5, help="seeds 0..N-1 per learner (default 5)")
+    parser.add_argument("--learners", default=",".join(LEARNERS), help=f"comma-separated subset of {','.join(LEARNERS)}")
+    parser.add_argument("--max-steps", type=int, default=None,
+                        help="env-step budget of each DQN learner per seed (default 100 000; quick 10 000)")
+    parser.add_argument("--q-max-steps", type=int, default=None,
+                        help="env-step budget of tabular Q-learning (default 3 000 000; quick 2 000 000)")
+    parser.add_argument("--eval-every", type=int, default=5_000, help="DQN env steps between evaluations")
+    parser.add_argument("--q-eval-every", type=int, default=25_000, help="Q-learning env steps between evaluations")
+    parser.add_argument("--stacked", default="ddqn_per",
+                        help="learners whose seeds are also run stacked in one DQN object ('' for none)")
+    parser.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
+                        help="change a DQNConfig field for every DQN learner, e.g. hidden=256,256 (repeatable)")
+    parser.add_argument("--threads", type=int, default=1, help="torch.set_num_threads (default 1)")
+    args = parser.parse_args(argv)
+    learners = [x for x in args.learners.split(",") if x]
+    for x in learners:
+        if x not in LEARNERS:
+            raise SystemExit(f"unknown learner {x!r}; choose from {', '.join(LEARNERS)}")
+    n_seeds = 2 if args.quick and args.seeds == 5 else args.seeds
+    budget = args.max_steps or (10_000 if args.quick else 100_000)
+    q_budget = args.q_max_steps or (2_000_000 if args.quick else 3_000_000)
+    stacked = [x for x in args.stacked.split(",") if x and x in learners and x != "q"] if n_seeds > 1 else []
+    stack_seeds = list(range(n_seeds))
+    overrides = parse_overrides(args.set)
+    torch.set_num_threads(args.threads)
+
+    env = portdock.PortDockingEnv(maps.bundled(), wind=WIND)
+    model = env.model
+    print(f"machine : {platform.platform()}, os.cpu_count() = {os.cpu_count()}, load average "
+          f"{' '.join(f'{x:.1f}' for x in os.getloadavg())} at the start")
+    print(f"python  : {sys.version.split()[0]}, numpy {np.__version__}, torch {torch.__version__} "
+          f"({torch.get_num_threads()} thread)")
+    print(f"map     : {model.port_map.name} {model.shape[0]}x{model.shape[1]}, {len(model.water_states())} water "
+          f"cells, wind {WIND}, expansion depth {model.depth}, starts {model.port_map.starts}")
+    base = dqn_config("ddqn_per", budget, args.eval_every, overrides)
+    print(f"DQN     : book_config(total_steps={budget:,}, eval_every={args.eval_every:,}"
+          + "".join(f", {k}={v!r}" for k, v in overrides.items()) + ")")
+    print(f"          hidden {base.hidden}, lr {base.learning_rate}, batch {base.batch_size}, buffer "
+          f"{base.buffer_size:,}, n_envs {base.n_envs}, {base.updates_per_iteration} updates per step of the "
+          f"n_envs episodes, target period {base.target_update_period}, shaping {base.shaping} "
+          f"({base.potential}), exploring starts {base.exploring_starts}, train episodes "
+          f"{base.train_episode_steps}, epsilon {base.epsilon_start}->{base.epsilon_end} over "
+          f"{base.epsilon_fraction:.0%} of the budget")
+    print(f"Q-learn : n_envs 128, alpha LinearSchedule(0.5, 0.05, 2e6), epsilon 0.1, Q0 0, budget {q_budget:,}, "
+          f"eval every {args.q_eval_every:,}")
+    print(f"counts  : near-optimal at {CONSECUTIVE} evaluations in a row; seeds {list(range(n_seeds))}, each alone\n",
+          flush=True)
+
+    scorer = Scorer(env)  # value iteration once; tabular runs reuse it
+    table = {}
+    for name in learners:
+        label = LEARNERS[name][0]
+        runs = []
+        for seed in range(n_seeds):
+            if name == "q":
+                r = run_q_learning(env, scorer, seed, q_budget, args.q_eval_every)
+            else:
+                (r,), total = run_dqn(env, dqn_config(name, budget, args.eval_every, overrides), [seed])
+                r["total"] = total
+            print_seed(label, seed, r)
+            runs.append(r)
+        table[name] = runs
+
+    stack_rows = []
+    for name in stacked:
+        cfg = dqn_config(name, budget, args.eval_every, overrides)
+        results, total = run_dqn(env, cfg, stack_seeds)
+        for seed, r in zip(stack_seeds, results):
+            print_seed(f"{LEARNERS[name][0]} (stacked)", seed, r)
+        stack_rows.append((name, results, total))
+
+    # -- the table ---------------------------------------------------------------
+    print(f"\nUntil the greedy policy counts as near-optimal ({CONSECUTIVE} evaluations in a row), median "
+          f"[min-max] over {n_seeds} seed(s), each alone; n.r. = not reached:")
+    header = (f"{'learner':<20} {'reached':>7}  {'env steps':>26}  {'updates':>24}  {'train s':>18}  "
+              f"{'wall s':>18}  {'CPU s':>18}  {'best worst-start score @ step (unreached)':<42} load")
+    print(header)
+    print("-" * len(header))
+    for name, runs in table.items():
+        missed = [r for r in runs if not r["reached"]]
+        best = ""
+        if missed:
+            b = max(missed, key=lambda r: r["best"])
+            best = f"{b['best']:.3f} @ {b['best_step']:,} (of {b['end_step']:,})"
+        loads = sorted({r["load"] for r in runs}, key=float)
+        print(f"{LEARNERS[name][0]:<20} {len(runs) - len(missed):>3}/{len(runs):<3}  "
+              f"{summary_cells(runs, 'step', 'int'):>26}  {summary_cells(runs, 'updates', 'int'):>24}  "
+              f"{summary_cells(runs, 'train_s', 's'):>18}  {summary_cells(runs, 'wall_s', 's'):>18}  "
+              f"{summary_cells(runs, 'cpu_s', 's'):>18}  {best:<42} {loads[0]}-{loads[-1]}")
+    for name, runs in table.items():
+        if all(not r["reached"] for r in runs):
+            b = max(runs, key=lambda r: r["best"])
+            print(f"{LEARNERS[name][0]}: not reached within {b['end_step']:,} steps by any seed; best worst-start "
+                  f"score {b['best']:.3f} {b['best_scores']} at step {b['best_step']:,}")
+    if "ddqn_per" in table:
+        runs = table["ddqn_per"]
+        med_s = censored([r["wall_s"] if r["reached"] else None for r in runs])[0]
+        med_n = censored([r["step"] if r["reached"] else None for r in runs])[0]
+        verdict = "met" if med_s <= TARGET_SECONDS and med_n <= TARGET_STEPS else "NOT met"
+        print(f"target  : Double DQN + PER median <= {TARGET_SECONDS:.0f} s and <= {TARGET_STEPS:,} env steps: "
+              f"{verdict} (median {fmt(med_s, 's')} s wall, {fmt(med_n, 'int')} steps)")
+
+    # -- stacked vs alone --------------------------------------------------------------
+    for name, results, total in stack_rows:
+        M = len(stack_seeds)
+        solo = table[name][:M]
+        print(f"\n{LEARNERS[name][0]}: seeds {stack_seeds} stacked in one DQN object vs each alone (the stacked "
+              f"run stops once all {M} count, or at the budget):")
+        print(f"  stacked : {total['steps']:,} env steps per seed, {total['updates']:,} updates, train "
+              f"{total['train_s']:.1f} s, wall {total['wall_s']:.1f} s, CPU {total['cpu_s']:.1f} s, "
+              f"+ {total['setup_s']:.1f} s setup  [load {total['load']}]")
+        walls = [r["total"]["wall_s"] for r in solo]
+        print(f"  alone   : {M} runs one after another: wall {sum(walls):.1f} s in all, CPU "
+              f"{sum(r['total']['cpu_s'] for r in solo):.1f} s (median run {np.median(walls):.1f} s wall)")
+        per_k_stacked = 1000 * total["train_s"] / total["steps"]
+        per_k_alone = np.median([1000 * r["total"]["train_s"] / r["total"]["steps"] for r in solo])
+        print(f"  train s per 1 000 env steps of every seed: stacked {per_k_stacked:.2f} s for {M} seeds, alone "
+              f"{per_k_alone:.2f} s for one (median): {M} seeds stacked cost {per_k_stacked / per_k_alone:.2f}x "
+              f"one seed, {M * per_k_alone / per_k_stacked:.1f}x less than {M} runs alone")
+        same = sum(a["reached"] == b["reached"] and a.get("step") == b.get("step") for a, b in zip(results, solo))
+        print(f"  members that count at the same step as when trained alone (or miss alike): {same}/{M}")
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,385 @@
+"""Stable-Baselines3's DQN against ours, side by side: env steps per second and time to near-optimal.
+
+Both learn the same task the same way (the book's settings, :func:`portdock.dqn.book_config`):
+
+- the same MLP on the same state features (``portdock.networks.state_features``,
+  ``"fourier"``), hidden sizes ``hidden``, ReLU, Adam at 1e-3, Huber loss, gradient norm
+  clipped at 10, gamma 0.99;
+- 16 episodes side by side, 2 gradient steps of a batch of 64 after each step of the
+  16 (SB3: ``n_envs=16, train_freq=1, gradient_steps=2``), a replay memory of 10 000,
+  learning from step 1 000, a hard target copy every 250 updates (SB3 counts it in env
+  steps: ``target_update_interval=2000``), epsilon from 1 to 0.05 over 30% of the budget;
+- the same exploration aids: potential-based shaping ``F = gamma Phi(s') - Phi(s)`` with
+  the chart potential, exploring starts (uniformly random water cells) and 100-step
+  training episodes whose time limit is a truncation (bootstrapped; SB3 does that through
+  ``TimeLimit.truncated``). For SB3 a :class:`gymnasium.Wrapper` adds them to our
+  :class:`portdock.PortDockingEnv`;
+- the same score: every ``--eval-every`` env steps the greedy policy (the argmax of the
+  network over every state's features) is scored exactly by
+  :class:`portdock.evaluation.Scorer` on the unshaped env from the map's own starts; a run
+  counts as near-optimal at the third near-optimal evaluation in a row, and stops there.
+
+SB3's DQN is plain DQN (uniform replay, eq. (3) target), so the like-for-like row is ours
+with ``double=False, prioritized=False``; ours with Double DQN + PER (the book's default)
+is shown too, and finally ours with all seeds stacked in one :class:`portdock.dqn.DQN`
+(one batched network call per step for every seed), against SB3 training the same seeds
+one after another. Seconds are ``train s`` (collecting and learning; evaluations excluded),
+``wall s`` (evaluations included) and ``CPU s`` (the process's CPU time, less sensitive to
+other programs on the cores). Torch runs on ``--threads`` threads for both (default 1).
+
+SB3 is not a dependency of portdock. Install it into a throwaway venv that sees the
+project's packages (see ``requirements-bench.txt``)::
+
+    python3 -m venv /tmp/benchvenv
+    echo "$PWD/.venv/lib/python3.11/site-packages" \\
+        > /tmp/benchvenv/lib/python3.11/site-packages/zz_portdock.pth
+    /tmp/benchvenv/bin/pip install -r requirements-bench.txt
+    /tmp/benchvenv/bin/python benchmarks/vs_sb3.py            # 5 seeds, training harbour
+    /tmp/benchvenv/bin/python benchmarks/vs_sb3.py --quick    # 1 seed
+    /tmp/benchvenv/bin/python benchmarks/vs_sb3.py --port bundled --max-steps 200000
+
+Nothing is asserted, since timings depend on the machine.
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import platform
+import sys
+import time
+from pathlib import Path
+
+import gymnasium as gym
+import numpy as np
+import torch
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1]))  # run from a checkout
+import portdock  # noqa: E402
+from portdock import maps  # noqa: E402
+from portdock.dqn import DQN, book_config, chart_potential, distance_potential, first_near_optimal  # noqa: E402
+from portdock.evaluation import Scorer  # noqa: E402
+from portdock.networks import state_features  # noqa: E402
+
+WIND = "medium"
+CONSECUTIVE = 3
+TARGET_SPEEDUP = 5.0  # ours vs SB3, wall clock to near-optimal (the issue's target; not checked)
+INSTALL = """stable-baselines3 is not installed in this interpreter ({exe}). It is kept out of the
+project's .venv; install it into a throwaway venv that sees the project's packages:
+
+    python3 -m venv /tmp/benchvenv
+    echo "$PWD/.venv/lib/python3.11/site-packages" \\
+        > /tmp/benchvenv/lib/python3.11/site-packages/zz_portdock.pth
+    /tmp/benchvenv/bin/pip install -r requirements-bench.txt
+    /tmp/benchvenv/bin/python benchmarks/vs_sb3.py
+"""
+
+
+def load() -> str:
+    """The 1-minute load average, to read next to a timing."""
+    return f"{os.getloadavg()[0]:.1f}"
+
+
+def import_sb3():
+    """``stable_baselines3``, or exit with the install instructions."""
+    try:
+        import stable_baselines3
+    except ImportError:
+        sys.exit(INSTALL.format(exe=sys.executable))
+    return stable_baselines3
+
+
+class ShapedPortEnv(gym.Wrapper):
+    """Our env as SB3 trains on it: feature observations, shaped reward, exploring starts.
+
+    Wraps a :class:`portdock.PortDockingEnv` with ``observation="index"``. Observations
+    are ``features[state]``; the reward is the env's plus ``gamma Phi(s') - Phi(s)``, with
+    ``Phi(s') = 0`` after termination (as :meth:`portdock.dqn.DQN.collect`); each episode
+    starts on a uniformly random state of ``starts``. Put a ``TimeLimit`` outside it.
+    """
+
+    def __init__(self, env, features: np.ndarray, potential: np.ndarray, gamma: float, starts: np.ndarray):
+        super().__init__(env)
+        self.features, self.potential, self.gamma, self.starts = features, potential, gamma, starts
+        self.observation_space = gym.spaces.Box(-1.0, 1.0, shape=(features.shape[1],), dtype=np.float32)
+        self._rng = np.random.default_rng()
+        self.state = None
+
+    def reset(self, *, seed=None, options=None):
+        if seed is not None:
+            self._rng = np.random.default_rng(seed)
+        start = self.env.unwrapped.model.cell(self.starts[self._rng.integers(len(self.starts))])
+        state, info = self.env.reset(seed=seed, options={"start": start})
+        self.state = state
+        return self.features[state], info
+
+    def step(self, action):
+        state, reward, terminated, truncated, info = self.env.step(int(action))
+        shaped = reward + self.gamma * self.potential[state] * (not terminated) - self.potential[self.state]
+        self.state = state
+        return self.features[state], float(shaped), terminated, truncated, info
+
+
+def make_env(port: str):
+    port_map = maps.training_harbour() if port == "harbour" else maps.bundled()
+    return portdock.PortDockingEnv(port_map, wind=WIND)
+
+
+def summarize(steps, updates, hits, marks, train_seconds, end_step, scores) -> dict:
+    """One run's figures: where it counts as near-optimal, or its best score."""
+    worst = [float(np.min(s)) for s in scores]
+    b = int(np.argmax(worst))
+    out = {"reached": False, "end_step": int(end_step), "best": worst[b], "best_step": int(steps[b])}
+    hit = first_near_optimal({"eval/near_optimal": hits, "eval/step": steps, "eval/updates": updates,
+                              "eval/seconds": train_seconds}, CONSECUTIVE)
+    if hit is not None:
+        i = hit["index"]
+        out.update(reached=True, step=int(hit["step"]), updates=int(hit["updates"]), train_s=float(hit["seconds"]),
+                   wall_s=marks[i][0], cpu_s=marks[i][1])
+    return out
+
+
+# -- ours ----------------------------------------------------------------------------
+def run_ours(port: str, cfg, seed: int) -> dict:
+    env = make_env(port)
+    agent = DQN(env, cfg, seeds=[seed])
+    scorer, marks, eval_cpu = agent.scorer, [], [0.0]
+    w0, c0 = time.perf_counter(), time.process_time()
+
+    def timed(policy):
+        c = time.process_time()
+        result = scorer(policy)
+        eval_cpu[0] += time.process_time() - c
+        marks.append((time.perf_counter() - w0, time.process_time() - c0))
+        return result
+
+    agent.scorer = timed
+    agent.run(progress=False, stop_when_near_optimal=True)
+    train_cpu = time.process_time() - c0 - eval_cpu[0]
+    h = agent.histories[0]
+    out = summarize(h["eval/step"], h["eval/updates"], h["eval/near_optimal"], marks, h["eval/seconds"], agent.step,
+                    h["eval/score"])
+    out.update(sps=agent.step / agent.seconds, cpu_sps=agent.step / train_cpu, load=load())
+    return out
+
+
+def run_ours_stacked(port: str, cfg, seeds: list[int]) -> dict:
+    """All ``seeds`` in one DQN object (one batched network call per step for all of them)."""
+    agent = DQN(make_env(port), cfg, seeds=seeds)
+    w0, c0 = time.perf_counter(), time.process_time()
+    agent.run(progress=False, stop_when_near_optimal=True)
+    hits = [first_near_optimal(h, CONSECUTIVE) for h in agent.histories]
+    return {"reached": sum(h is not None for h in hits), "steps": agent.step, "wall_s": time.perf_counter() - w0,
+            "cpu_s": time.process_time() - c0, "train_s": agent.seconds, "load": load(),
+            "member_steps": [h["step"] if h else None for h in hits]}
+
+
+# -- Stable-Baselines3 ---------------------------------------------------------------
+def run_sb3(port: str, cfg, seed: int) -> dict:
+    import_sb3()
+    from stable_baselines3 import DQN as SB3DQN
+    from stable_baselines3.common.callbacks import BaseCallback
+    from stable_baselines3.common.vec_env import DummyVecEnv
+
+    score_env = make_env(port)
+    model = score_env.model
+    features = state_features(model, cfg.features)
+    potential_fn = chart_potential if cfg.potential == "chart" else distance_potential
+    potential = cfg.shaping * potential_fn(model, cfg.gamma) if cfg.shaping else np.zeros(model.n_states)
+    starts = model.water_states() if cfg.exploring_starts else model.start_states()
+    scorer = Scorer(score_env, horizon=cfg.max_episode_steps)
+
+    def make():
+        inner = ShapedPortEnv(make_env(port), features, potential, cfg.gamma, starts)
+        return gym.wrappers.TimeLimit(inner, cfg.train_episode_steps or cfg.max_episode_steps)
+
+    vec = DummyVecEnv([make for _ in range(cfg.n_envs)])
+    sb3 = SB3DQN(
+        "MlpPolicy", vec, learning_rate=cfg.learning_rate, buffer_size=cfg.buffer_size,
+        learning_starts=cfg.learning_starts, batch_size=cfg.batch_size, tau=1.0, gamma=cfg.gamma,
+        train_freq=(1, "step"), gradient_steps=cfg.updates_per_iteration,
+        target_update_interval=cfg.target_update_period * cfg.n_envs // cfg.updates_per_iteration,
+        exploration_fraction=cfg.epsilon_fraction, exploration_initial_eps=cfg.epsilon_start,
+        exploration_final_eps=cfg.epsilon_end, max_grad_norm=cfg.max_grad_norm,
+        policy_kwargs={"net_arch": list(cfg.hidden), "activation_fn": torch.nn.ReLU},
+        seed=seed, device="cpu", verbose=0,
+    )
+    feats = torch.as_tensor(features)
+    rec = {"step": [], "updates": [], "hits": [], "scores": [], "train": [], "marks": []}
+
+    class Evaluate(BaseCallback):
+        """Scores SB3's greedy policy every ``eval_every`` env steps; stops once it counts."""
+
+        def _on_training_start(self):
+            self.w0, self.c0 = time.perf_counter(), time.process_time()
+            self.eval_wall, self.eval_cpu, self.next_eval, self.run = 0.0, 0.0, cfg.eval_every, 0
+
+        def _on_step(self) -> bool:
+            if self.num_timesteps < self.next_eval:
+                return True
+            self.next_eval += cfg.eval_every
+            w, c = time.perf_counter(), time.process_time()
+            with torch.no_grad():
+                policy = sb3.q_net(feats).argmax(dim=1).numpy()
+            result = scorer(policy)
+            w1 = time.perf_counter()
+            self.eval_wall += w1 - w
+            self.eval_cpu += time.process_time() - c
+            rec["step"].append(self.num_timesteps)
+            rec["updates"].append(sb3._n_updates)
+            rec["hits"].append(result.near_optimal)
+            rec["scores"].append(result.score)
+            rec["train"].append(w1 - self.w0 - self.eval_wall)
+            rec["marks"].append((w1 - self.w0, time.process_time() - self.c0))
+            self.run = self.run + 1 if result.near_optimal else 0
+            return self.run < CONSECUTIVE
+
+    callback = Evaluate()
+    sb3.learn(total_timesteps=cfg.total_steps, callback=callback)
+    train_wall = time.perf_counter() - callback.w0 - callback.eval_wall
+    train_cpu = time.process_time() - callback.c0 - callback.eval_cpu
+    out = summarize(rec["step"], rec["updates"], rec["hits"], rec["marks"], rec["train"], sb3.num_timesteps,
+                    rec["scores"])
+    out.update(sps=sb3.num_timesteps / train_wall, cpu_sps=sb3.num_timesteps / train_cpu, load=load())
+    return out
+
+
+def sb3_env_rate(port: str, cfg, n_calls: int = 1_000) -> tuple[float, float]:
+    """Env steps per wall and per CPU second of SB3's training envs alone, random actions."""
+    from stable_baselines3.common.vec_env import DummyVecEnv
+
+    model = make_env(port).model
+    features = state_features(model, cfg.features)
+    potential = chart_potential(model, cfg.gamma)
+
+    def make():
+        inner = ShapedPortEnv(make_env(port), features, potential, cfg.gamma, model.water_states())
+        return gym.wrappers.TimeLimit(inner, cfg.train_episode_steps or cfg.max_episode_steps)
+
+    vec = DummyVecEnv([make for _ in range(cfg.n_envs)])
+    vec.seed(0)
+    vec.reset()
+    actions = np.random.default_rng(0).integers(0, 4, (n_calls, cfg.n_envs))
+    w, c = time.perf_counter(), time.process_time()
+    for a in actions:
+        vec.step(a)
+    n = n_calls * cfg.n_envs
+    return n / (time.perf_counter() - w), n / (time.process_time() - c)
+
+
+# -- the report ------------------------------------------------------------------------
+def censored(values):
+    """Median, min, max with ``None`` (not reached) slower than everything."""
+    x = np.sort([np.inf if v is None else v for v in values])
+    n = len(x)
+    return (x[n // 2] if n % 2 else 0.5 * (x[n // 2 - 1] + x[n // 2])), x[0], x[-1]
+
+
+def cell(runs, key, kind):
+    med, lo, hi = censored([r[key] if r["reached"] else None for r in runs])
+    f = (lambda v: "n.r." if not np.isfinite(v) else (f"{v:,.0f}" if kind == "int" else f"{v:.1f}"))
+    if len(runs) == 1 or not np.isfinite(lo):
+        return f(med)
+    return f"{f(med)} [{f(lo)}-{f(hi)}]"
+
+
+def main(argv=None) -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--quick", action="store_true", help="1 seed")
+    parser.add_argument("--seeds", type=int, default=5, help="seeds 0..N-1 for each learner (default 5)")
+    parser.add_argument("--port", choices=("harbour", "bundled"), default="harbour",
+                        help="the training harbour (default) or the bundled marina")
+    parser.add_argument("--max-steps", type=int, default=60_000, help="env-step budget per run (default 60 000)")
+    parser.add_argument("--eval-every", type=int, default=1_000, help="env steps between evaluations")
+    parser.add_argument("--hidden", default="64,64", help="MLP hidden sizes for both (default the book's 64,64)")
+    parser.add_argument("--threads", type=int, default=1, help="torch.set_num_threads for both (default 1)")
+    parser.add_argument("--no-per", action="store_true", help="skip ours with Double DQN + PER")
+    parser.add_argument("--no-stacked", action="store_true", help="skip ours with all seeds stacked in one DQN")
+    args = parser.parse_args(argv)
+    sb3 = import_sb3()
+    torch.set_num_threads(args.threads)
+    seeds = list(range(1 if args.quick and args.seeds == 5 else args.seeds))
+    hidden = tuple(int(h) for h in args.hidden.split(",") if h)
+    cfg = book_config(total_steps=args.max_steps, eval_every=args.eval_every, hidden=hidden,
+                      double=False, prioritized=False)
+    env = make_env(args.port)
+    print(f"machine : {platform.platform()}, os.cpu_count() = {os.cpu_count()}, load average "
+          f"{' '.join(f'{x:.1f}' for x in os.getloadavg())} at the start")
+    print(f"python  : {sys.version.split()[0]}, torch {torch.__version__} ({torch.get_num_threads()} thread), "
+          f"stable-baselines3 {sb3.__version__}, gymnasium {gym.__version__}")
+    print(f"map     : {env.model.port_map.name} {env.model.shape[0]}x{env.model.shape[1]}, "
+          f"{len(env.model.water_states())} water cells, wind {WIND}")
+    print(f"config  : book_config(total_steps={cfg.total_steps:,}, eval_every={cfg.eval_every:,}, hidden={hidden}); "
+          f"{cfg.n_envs} envs, batch {cfg.batch_size}, {cfg.updates_per_iteration} updates per step of the envs, "
+          f"buffer {cfg.buffer_size:,}, target every {cfg.target_update_period} updates, shaping {cfg.shaping} "
+          f"({cfg.potential}), exploring starts, {cfg.train_episode_steps}-step training episodes")
+    print(f"counts  : near-optimal at {CONSECUTIVE} evaluations in a row; seeds {seeds}\n", flush=True)
+
+    learners = [("SB3 DQN", lambda s: run_sb3(args.port, cfg, s)),
+                ("ours DQN", lambda s: run_ours(args.port, cfg, s))]
+    if not args.no_per:
+        per = book_config(total_steps=args.max_steps, eval_every=args.eval_every, hidden=hidden)
+        learners.append(("ours Double DQN + PER", lambda s: run_ours(args.port, per, s)))
+    table = {}
+    for seed in seeds:  # interleaved, so a change in the machine's load hits every learner alike
+        for name, fn in learners:
+            r = fn(seed)
+            table.setdefault(name, []).append(r)
+            what = (f"near-optimal at {r['step']:,} steps, {r['updates']:,} updates, train {r['train_s']:.1f} s, "
+                    f"wall {r['wall_s']:.1f} s, CPU {r['cpu_s']:.1f} s" if r["reached"] else
+                    f"not reached within {r['end_step']:,} steps; best worst-start score {r['best']:.3f} at "
+                    f"{r['best_step']:,}")
+            print(f"  {name:<22} seed {seed}: {what}; {r['sps']:,.0f} env steps/s ({r['cpu_sps']:,.0f} per CPU s)  "
+                  f"[load {r['load']}]", flush=True)
+
+    print(f"\nmedian [min-max] over {len(seeds)} seed(s); n.r. = not reached; steps/s = training env steps per "
+          f"train second over the whole run (per CPU second: the same over the process's CPU time)")
+    header = (f"{'learner':<22} {'reached':>7} {'env steps/s':>20} {'per CPU s':>10}  {'env steps':>24}  {'updates':>22}  "
+              f"{'train s':>17}  {'wall s':>17}  {'CPU s':>17}  load")
+    print(header)
+    print("-" * len(header))
+    for name, runs in table.items():
+        sps = [r["sps"] for r in runs]
+        sps_cell = f"{np.median(sps):,.0f}" + (f" [{min(sps):,.0f}-{max(sps):,.0f}]" if len(runs) > 1 else "")
+        loads = sorted({r["load"] for r in runs}, key=float)
+        cpu_sps = f"{np.median([r['cpu_sps'] for r in runs]):,.0f}"
+        print(f"{name:<22} {sum(r['reached'] for r in runs):>3}/{len(runs):<3} {sps_cell:>20} {cpu_sps:>10}  "
+              f"{cell(runs, 'step', 'int'):>24}  {cell(runs, 'updates', 'int'):>22}  {cell(runs, 'train_s', 's'):>17}  "
+              f"{cell(runs, 'wall_s', 's'):>17}  {cell(runs, 'cpu_s', 's'):>17}  {loads[0]}-{loads[-1]}")
+
+    sb, ours = table["SB3 DQN"], table["ours DQN"]
+    stacked = None
+    if len(seeds) > 1 and not args.no_stacked:
+        stacked = run_ours_stacked(args.port, cfg, seeds)
+        M = len(seeds)
+        print(f"\nours DQN, seeds {seeds} stacked in one DQN object (stops once all count): "
+              f"{stacked['reached']}/{M} count, at steps {stacked['member_steps']}; {stacked['steps']:,} steps per seed, "
+              f"train {stacked['train_s']:.1f} s, wall {stacked['wall_s']:.1f} s, CPU {stacked['cpu_s']:.1f} s in all  "
+              f"[load {stacked['load']}]")
+        if stacked["reached"] == M and all(r["reached"] for r in sb):
+            for key, what in (("wall_s", "wall"), ("cpu_s", "CPU")):
+                total = sum(r[key] for r in sb)
+                print(f"  {M} seeds to near-optimal, {what}: SB3 DQN one after another {total:.1f} s, ours stacked "
+                      f"{stacked[key]:.1f} s: {total / stacked[key]:.1f}x")
+    rate, cpu_rate = sb3_env_rate(args.port, cfg)
+    print(f"\nSB3's {cfg.n_envs} training envs alone (our PortDockingEnv + shaping wrapper + TimeLimit in a "
+          f"DummyVecEnv), random actions: {rate:,.0f} env steps/s ({cpu_rate:,.0f} per CPU s)  [load {load()}]")
+    for key, what in (("sps", "wall"), ("cpu_sps", "CPU")):
+        print(f"throughput (env steps per {what} second, median): ours DQN / SB3 DQN = "
+              f"{np.median([r[key] for r in ours]) / np.median([r[key] for r in sb]):.1f}x")
+    for key, what in (("wall_s", "wall clock"), ("cpu_s", "CPU time")):
+        a = censored([r[key] if r["reached"] else None for r in sb])[0]
+        for name in [n for n in table if n != "SB3 DQN"]:
+            b = censored([r[key] if r["reached"] else None for r in table[name]])[0]
+            if np.isfinite(a) and np.isfinite(b):
+                ratio = a / b
+                verdict = "met" if ratio >= TARGET_SPEEDUP else "NOT met"
+                print(f"to near-optimal, {what} (median): SB3 DQN {a:.1f} s, {name} {b:.1f} s: {ratio:.1f}x "
+                      f"(target >= {TARGET_SPEEDUP:.0f}x: {verdict})")
+            else:
+                print(f"to near-optimal, {what} (median): SB3 DQN {'n.r.' if not np.isfinite(a) else f'{a:.1f} s'}, "
+                      f"{name} {'n.r.' if not np.isfinite(b) else f'{b:.1f} s'}: no ratio")
+
+
+if __name__ == "__main__":
+    main()

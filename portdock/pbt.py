@@ -1,0 +1,180 @@
+"""Population Based Training of the learning rate (the paper's Section III.D, Fig. 3).
+
+A population of Double DQN + PER members trains side by side in one :class:`DQN` object
+(one batched network call for all members). Every ``interval`` gradient updates:
+
+- **step 3, evaluate**: each member's *Eval* value is the mean of its last 10 episode
+  returns (on the environment's own reward);
+- **step 5, exploit (truncation selection)**: members in the bottom 20 % of the ranking
+  copy the weights, the target network, the optimizer state and the learning rate of a
+  member drawn uniformly from the top 20 %;
+- **step 6, explore**: the copied learning rate is multiplied by a factor drawn from
+  [0.8, 1.2] and written into the optimizer (:class:`StackedAdam`'s per-member rate, the
+  very tensor its ``step`` reads, so a copy cannot keep a stale rate).
+
+The lineage (who copied whom, when) and every member's learning rate over time are
+recorded; :meth:`PBT.schedule_of` extracts the learning-rate schedule the best member
+inherited, and :func:`replay_schedule` trains a single learner with it.
+
+Introduced in chapter 7, *Population Based Training*.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from dataclasses import dataclass
+
+import numpy as np
+import torch
+
+from .dqn import DQN, DQNConfig
+
+__all__ = ["PBTConfig", "PBT", "truncation_selection", "replay_schedule"]
+
+
+@dataclass(frozen=True)
+class PBTConfig:
+    """Hyperparameters of Population Based Training (defaults: the paper's)."""
+
+    members: int = 10
+    """population size (Table II: 10 parallel nodes; the paper uses 10-80)"""
+    interval: int = 500
+    """gradient updates between exploit/explore steps (the paper: 10^4; scaled to the book)"""
+    truncation: float = 0.2
+    """fraction of the ranking that is replaced (bottom) and copied from (top) (step 5)"""
+    perturb: tuple[float, float] = (0.8, 1.2)
+    """range of the factor the copied learning rate is multiplied by (step 6)"""
+    lr_range: tuple[float, float] = (1e-4, 1e-2)
+    """initial learning rates are drawn log-uniformly from this range (step 1)"""
+    eval_episodes: int = 10
+    """episodes averaged into a member's Eval value (step 3)"""
+    seed: int = 0
+    """seeds the initial rates, the donors and the perturbations (and the members' seeds)"""
+
+    def __post_init__(self):
+        if not 2 <= self.members <= 80:
+            raise ValueError(f"a population needs 2 to 80 members, got {self.members}")
+        if not 0 < self.truncation <= 0.5:
+            raise ValueError(f"truncation must be in (0, 0.5], got {self.truncation}")
+        if self.interval < 1:
+            raise ValueError(f"interval must be at least 1 update, got {self.interval}")
+
+
+def truncation_selection(evals: np.ndarray, fraction: float) -> tuple[np.ndarray, np.ndarray]:
+    """``(bottom, top)``: member indices in the lowest and highest ``fraction`` of ``evals``.
+
+    Each holds ``max(1, round(fraction * n))`` members; ties are broken by index (stable).
+    """
+    evals = np.asarray(evals, dtype=float)
+    k = max(1, int(round(fraction * len(evals))))
+    order = np.argsort(evals, kind="stable")
+    return np.sort(order[:k]), np.sort(order[-k:])
+
+
+class PBT:
+    """A population of learners whose learning rates evolve while they train.
+
+    Args:
+        env: the task (a :class:`portdock.PortDockingEnv`).
+        config: the members' :class:`DQNConfig` (its ``learning_rate`` is ignored).
+        pbt: a :class:`PBTConfig`.
+    """
+
+    def __init__(self, env, config: DQNConfig, pbt: PBTConfig = PBTConfig()):
+        self.pbt = pbt
+        self.rng = np.random.default_rng([pbt.seed, 7])
+        lo, hi = np.log(pbt.lr_range[0]), np.log(pbt.lr_range[1])
+        lrs = np.exp(self.rng.uniform(lo, hi, size=pbt.members))  # step 1
+        seeds = [pbt.seed * 1000 + i for i in range(pbt.members)]
+        self.agent = DQN(env, config, seeds=seeds, learning_rates=torch.tensor(lrs, dtype=torch.float32))
+        self.lineage: list[dict] = []
+        self.lr_history = {"updates": [0], "lr": [lrs.astype(float).tolist()]}
+        self.eval_history = {"updates": [], "eval": []}
+
+    # -- steps 3, 5, 6 ---------------------------------------------------------------
+    def member_evals(self) -> np.ndarray:
+        """Step 3: each member's mean of its last ``eval_episodes`` episode returns."""
+        n = self.pbt.eval_episodes
+        out = []
+        for h in self.agent.histories:
+            returns = h["charts/episodic_return"][-n:]
+            out.append(np.mean(returns) if returns else -np.inf)
+        return np.array(out)
+
+    def copy_member(self, src: int, dst: int) -> None:
+        """Step 5: ``dst`` takes ``src``'s weights, target weights, optimizer state and rate."""
+        with torch.no_grad():
+            for net in (self.agent.online, self.agent.target):
+                for p in net.parameters():
+                    p[dst] = p[src]
+        self.agent.optimizer.copy_member(src, dst)
+
+    def exploit_and_explore(self) -> list[dict]:
+        """One truncation selection (step 5) and perturbation (step 6); returns the copies."""
+        evals = self.member_evals()
+        bottom, top = truncation_selection(evals, self.pbt.truncation)
+        lr = self.agent.optimizer.lr
+        events = []
+        for b in bottom:
+            donor = int(self.rng.choice(top))
+            factor = float(self.rng.uniform(*self.pbt.perturb))
+            self.copy_member(donor, int(b))
+            lr[b] = lr[donor] * factor  # step 6, written where StackedAdam.step reads it
+            events.append({"updates": self.agent.updates, "step": self.agent.step, "member": int(b),
+                           "donor": donor, "factor": factor, "lr": float(lr[b]),
+                           "eval": float(evals[b]), "donor_eval": float(evals[donor])})
+        self.lineage.extend(events)
+        self.eval_history["updates"].append(self.agent.updates)
+        self.eval_history["eval"].append(evals.tolist())
+        self.lr_history["updates"].append(self.agent.updates)
+        self.lr_history["lr"].append(lr.tolist())
+        return events
+
+    def _callback(self, agent: DQN) -> bool:
+        if agent.updates > 0 and agent.updates % self.pbt.interval < agent.config.updates_per_iteration \
+                and agent.updates != self._last:
+            self._last = agent.updates
+            self.exploit_and_explore()
+        return False
+
+    def run(self, until: int | None = None, progress: bool = True) -> list[dict]:
+        """Train the population; returns the members' histories (see :class:`DQN`)."""
+        self._last = -1
+        return self.agent.run(until=until, progress=progress, callback=self._callback)
+
+    # -- what the population found -------------------------------------------------
+    def best_member(self) -> int:
+        """The member with the best final exact score (worst start)."""
+        scores = [min(h["eval/score"][-1]) if h["eval/score"] else -np.inf for h in self.agent.histories]
+        return int(np.argmax(scores))
+
+    def schedule_of(self, member: int) -> list[tuple[int, float]]:
+        """The learning-rate schedule ``[(from_update, lr), ...]`` that ``member`` inherited.
+
+        Walks the lineage backwards: after a copy, the member's past is its donor's past.
+        """
+        pieces = []
+        current, until = member, None
+        for ev in reversed(self.lineage):
+            if until is not None and ev["updates"] > until:
+                continue
+            if ev["member"] == current:
+                pieces.append((ev["updates"], ev["lr"]))
+                current, until = ev["donor"], ev["updates"] - 1
+        pieces.append((0, self.lr_history["lr"][0][current]))
+        pieces.reverse()
+        # a member's own rate is constant between copies, so these pieces are the schedule
+        return pieces
+
+
+def replay_schedule(env, config: DQNConfig, schedule, seed: int = 0, progress: bool = False):
+    """Train one learner whose learning rate follows ``schedule`` (from :meth:`PBT.schedule_of`)."""
+    schedule = sorted(schedule)
+    agent = DQN(env, dataclasses.replace(config, learning_rate=schedule[0][1]), seeds=[seed])
+
+    def follow(a: DQN) -> bool:
+        lr = [v for u, v in schedule if u <= a.updates][-1]
+        a.optimizer.lr[0] = lr
+        return False
+
+    return agent, agent.run(progress=progress, callback=follow)

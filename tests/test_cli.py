@@ -1,0 +1,60 @@
+"""``python -m portdock``: the JSON summary has its documented fields; bad input exits nonzero."""
+
+import json
+
+import pytest
+
+from portdock.cli import main
+
+FIELDS = {"grid_path", "turning_points", "route", "success", "collision_free", "min_clearance",
+          "policy_return", "optimal_return", "env_steps", "seconds"}
+
+
+def test_plan_writes_the_documented_json_and_a_figure(tmp_path):
+    out, summary = tmp_path / "route.png", tmp_path / "route.json"
+    code = main(["plan", "--map", "training", "--wind", "low", "--steps", "20000", "--seed", "0",
+                 "--no-progress", "--json", str(summary), "--out", str(out)])
+    data = json.loads(summary.read_text())
+    assert FIELDS <= set(data)
+    assert out.stat().st_size > 1000
+    assert data["env_steps"] >= 20000
+    path = data["grid_path"]
+    assert all(abs(a[0] - b[0]) + abs(a[1] - b[1]) == 1 for a, b in zip(path, path[1:]))
+    if data["success"]:
+        assert code == 0
+        assert path[-1] == data["goal"] and path[0] == data["start"]
+        assert data["collision_free"] and data["min_clearance"] >= 0.5 - 1e-9
+        assert data["route"][0] == pytest.approx(path[0]) and data["route"][-1] == pytest.approx(path[-1])
+        assert data["policy_return"] <= data["optimal_return"] + 1e-9
+    else:
+        assert code == 1 and data["route"] == []
+
+
+@pytest.mark.parametrize("argv, message", [
+    (["plan", "--map", "no_such_map.txt"], "no map file"),
+    (["plan", "--wind", "gale", "--steps", "10"], "unknown wind level"),
+    (["plan", "--map", "training", "--start", "0,0", "--steps", "10"], "on land"),
+])
+def test_bad_input_exits_with_status_2_and_one_line(argv, message, capsys):
+    assert main(argv) == 2
+    err = capsys.readouterr().err.strip()
+    assert message in err and len(err.splitlines()) == 1
+
+
+def test_bad_flags_exit_nonzero():
+    with pytest.raises(SystemExit) as info:
+        main(["plan", "--start", "not-a-cell"])
+    assert info.value.code == 2
+    with pytest.raises(SystemExit) as info:
+        main(["fly"])
+    assert info.value.code == 2
+
+
+def test_train_refuses_to_overwrite_and_resumes(tmp_path, capsys):
+    args = ["train", "--map", "training", "--steps", "2000", "--no-progress", "--checkpoint-dir", str(tmp_path)]
+    assert main(args) == 0
+    assert (tmp_path / "agent.pt").exists()
+    assert main(args) == 2
+    assert "pass --resume" in capsys.readouterr().err
+    assert main(args[:4] + ["4000"] + args[5:] + ["--resume"]) == 0
+    assert "trained to 4000" in capsys.readouterr().out

@@ -1,0 +1,51 @@
+"""The exact score: optimum scores 1, the uniform-random policy 0, thresholds as documented."""
+
+import numpy as np
+import pytest
+
+from portdock import PortDockingEnv, PortMap, maps, planning
+from portdock.dqn import DQNConfig
+from portdock.evaluation import Scorer, greedy_policy
+
+
+def test_optimum_scores_one_and_random_scores_zero():
+    env = PortDockingEnv(maps.training_harbour(), wind="medium")
+    scorer = Scorer(env)
+    best = scorer(scorer.optimal_policy)
+    np.testing.assert_allclose(best.score, 1.0, atol=1e-12)
+    assert best.near_optimal
+    rand = scorer(planning.uniform_policy(env))
+    np.testing.assert_allclose(rand.score, 0.0, atol=1e-12)
+    assert not rand.near_optimal
+
+
+def test_score_is_the_documented_ratio_for_a_hand_made_policy():
+    pm = PortMap.from_ascii("S...G")
+    env = PortDockingEnv(pm, wind="none", expansion_depth=0)
+    scorer = Scorer(env, horizon=10)
+    # always right: 4 steps, return 3 * -0.1 + 9.9 = 9.6; always left: bumps for 10 steps = -1.0
+    left = np.full(5, 2)
+    g_rand = planning.evaluate_policy(env, planning.uniform_policy(env), 1.0, horizon=10)[0]
+    s = scorer(left)
+    assert s.returns[0] == pytest.approx(-1.0)
+    assert s.score[0] == pytest.approx((-1.0 - g_rand) / (9.6 - g_rand))
+    assert scorer.g_star[0] == pytest.approx(9.6)
+
+
+def test_success_threshold_follows_an_optimum_that_cannot_always_dock():
+    env = PortDockingEnv(maps.generate(2, 20, 28), wind="medium", wind_seed=2)
+    scorer = Scorer(env)
+    stats = planning.policy_statistics(env, scorer.optimal_policy)
+    assert stats.success.max() < 0.99  # the optimum itself docks less often than 0.99
+    np.testing.assert_allclose(scorer.success_threshold, stats.success - 0.01)
+    assert scorer(scorer.optimal_policy).near_optimal
+
+
+def test_greedy_policy_takes_the_first_of_tied_actions():
+    q = np.array([[0.0, 1.0, 1.0, -1.0], [2.0, 2.0, 0.0, 0.0]])
+    np.testing.assert_array_equal(greedy_policy(q), [1, 0])
+
+
+def test_paper_epsilon_needs_a_positive_floor():
+    with pytest.raises(ValueError, match="epsilon_end > 0"):
+        DQNConfig(epsilon="paper", epsilon_end=0.0)

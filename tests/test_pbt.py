@@ -1,0 +1,75 @@
+"""Population Based Training: truncation, exploit (copy) and explore (perturb) as in Fig. 3."""
+
+import numpy as np
+import pytest
+import torch
+
+from portdock import PortDockingEnv, maps
+from portdock.dqn import book_config
+from portdock.pbt import PBT, PBTConfig, truncation_selection
+
+
+def test_truncation_picks_exactly_the_bottom_and_top_20_percent():
+    evals = np.array([5.0, -1.0, 9.0, 3.0, 7.0, 0.0, 8.0, 2.0, 6.0, 4.0])
+    bottom, top = truncation_selection(evals, 0.2)
+    np.testing.assert_array_equal(bottom, [1, 5])   # the evals -1 and 0
+    np.testing.assert_array_equal(top, [2, 6])      # the evals 9 and 8
+    b3, t3 = truncation_selection(evals[:5], 0.2)   # 20 % of 5 is one member
+    np.testing.assert_array_equal(b3, [1])
+    np.testing.assert_array_equal(t3, [2])
+
+
+def _population(members=5):
+    env = PortDockingEnv(maps.training_harbour(), wind="low")
+    cfg = book_config(total_steps=1_200, learning_starts=200, eval_every=600, n_envs=4, hidden=(16,))
+    return PBT(env, cfg, PBTConfig(members=members, interval=50, seed=3))
+
+
+def test_exploit_copies_weights_optimizer_state_and_the_perturbed_rate_is_the_one_used():
+    pop = _population()
+    pop.agent.run(until=800, progress=False)
+    lr_before = pop.agent.optimizer.lr.clone()
+    events = pop.exploit_and_explore()
+    assert len(events) == 1  # 20 % of 5
+    ev = events[0]
+    b, d = ev["member"], ev["donor"]
+    assert b != d
+    evals = pop.member_evals()
+    assert ev["eval"] == min(ev["eval"], *evals) or ev["eval"] <= ev["donor_eval"]
+    for net in (pop.agent.online, pop.agent.target):
+        for p in net.parameters():
+            torch.testing.assert_close(p[b], p[d])
+    opt = pop.agent.optimizer
+    for t in opt.exp_avg + opt.exp_avg_sq:
+        torch.testing.assert_close(t[b], t[d])
+    assert 0.8 <= ev["factor"] <= 1.2
+    assert float(opt.lr[b]) == pytest.approx(float(lr_before[d]) * ev["factor"], rel=1e-6)
+    # the rate StackedAdam applies is the new one (the Ray Tune bug class): with the same
+    # gradient and the same state, member b moves by exactly lr[b] / lr[d] times donor d's step
+    params = opt.params
+    before = [p.detach().clone() for p in params]
+    for p in params:
+        p.grad = torch.ones_like(p)
+    opt.step()
+    ratios = [((p[b] - q[b]).abs().sum() / (p[d] - q[d]).abs().sum()).item() for p, q in zip(params, before)]
+    np.testing.assert_allclose(ratios, float(opt.lr[b] / opt.lr[d]), rtol=1e-4)
+
+
+def test_population_is_seeded_and_records_its_lineage():
+    a, b = _population(), _population()
+    ha, hb = a.run(progress=False), b.run(progress=False)
+    assert a.lineage == b.lineage and len(a.lineage) > 0
+    assert [h["eval/score"] for h in ha] == [h["eval/score"] for h in hb]
+    assert len(a.lr_history["lr"]) == len(a.lr_history["updates"])
+    # the inherited schedule starts from some member's initial rate and ends at the current rate
+    m = a.best_member()
+    sched = a.schedule_of(m)
+    assert sched[0][0] == 0
+    assert sched[-1][1] == pytest.approx(float(a.agent.optimizer.lr[m]), rel=1e-6)
+
+
+def test_bad_population_settings_raise():
+    with pytest.raises(ValueError, match="2 to 80"):
+        PBTConfig(members=1)
+    with pytest.raises(ValueError, match="truncation"):
+        PBTConfig(truncation=0.7)
