@@ -15,11 +15,11 @@ $(STAMP): requirements.txt pyproject.toml
 
 ## book: set up .venv if needed and render the book to _build/html (full budget)
 book: $(STAMP)
-	$(BIN)/jupyter-book build . -W --keep-going
+	OMP_NUM_THREADS=1 $(BIN)/jupyter-book build . -W --keep-going
 
 ## test: unit tests, then every notebook through nbmake in the fast budget
 test: $(STAMP)
-	PORTDOCK_FAST=1 MPLBACKEND=Agg $(BIN)/python -m pytest tests book --nbmake --nbmake-timeout=600 -q
+	PORTDOCK_FAST=1 OMP_NUM_THREADS=1 $(BIN)/python -m pytest tests book --nbmake --nbmake-timeout=600 -q
 
 unit: $(STAMP)
 	$(BIN)/python -m pytest tests -q

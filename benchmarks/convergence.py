@@ -108,8 +108,10 @@ class TimedScorer:
 def outcome(steps, updates, scores, hits, marks, train_seconds, end_step) -> dict:
     """One run's figures from its per-evaluation records."""
     worst = np.array([np.min(s) for s in scores])
-    best = int(np.argmax(worst))
-    out = {"reached": False, "best": float(worst[best]), "best_scores": np.round(scores[best], 3).tolist(),
+    mean = np.array([np.mean(s) for s in scores])
+    best = int(np.lexsort((mean, worst))[-1])  # the best worst start; ties go to the better mean
+    out = {"reached": False, "best": float(worst[best]), "best_mean": float(mean[best]),
+           "best_scores": np.round(scores[best], 3).tolist(),
            "best_step": int(steps[best]), "end_step": int(end_step), "load": load(),
            "end_wall": marks[-1][0] if marks else float("nan")}
     hit = first_near_optimal({"eval/near_optimal": hits, "eval/step": steps, "eval/updates": updates,
@@ -296,14 +298,14 @@ def main(argv=None) -> None:
     print(f"\nUntil the greedy policy counts as near-optimal ({CONSECUTIVE} evaluations in a row), median "
           f"[min-max] over {n_seeds} seed(s), each alone; n.r. = not reached:")
     header = (f"{'learner':<20} {'reached':>7}  {'env steps':>26}  {'updates':>24}  {'train s':>18}  "
-              f"{'wall s':>18}  {'CPU s':>18}  {'best worst-start score @ step (unreached)':<42} load")
+              f"{'wall s':>18}  {'CPU s':>18}  {'best worst-start score @ step (n.r. seeds)':<42} load")
     print(header)
     print("-" * len(header))
     for name, runs in table.items():
         missed = [r for r in runs if not r["reached"]]
         best = ""
         if missed:
-            b = max(missed, key=lambda r: r["best"])
+            b = max(missed, key=lambda r: (r["best"], r["best_mean"]))
             best = f"{b['best']:.3f} @ {b['best_step']:,} (of {b['end_step']:,})"
         loads = sorted({r["load"] for r in runs}, key=float)
         print(f"{LEARNERS[name][0]:<20} {len(runs) - len(missed):>3}/{len(runs):<3}  "
@@ -312,7 +314,7 @@ def main(argv=None) -> None:
               f"{summary_cells(runs, 'cpu_s', 's'):>18}  {best:<42} {loads[0]}-{loads[-1]}")
     for name, runs in table.items():
         if all(not r["reached"] for r in runs):
-            b = max(runs, key=lambda r: r["best"])
+            b = max(runs, key=lambda r: (r["best"], r["best_mean"]))
             print(f"{LEARNERS[name][0]}: not reached within {b['end_step']:,} steps by any seed; best worst-start "
                   f"score {b['best']:.3f} {b['best_scores']} at step {b['best_step']:,}")
     if "ddqn_per" in table:
@@ -340,6 +342,10 @@ def main(argv=None) -> None:
         print(f"  train s per 1 000 env steps of every seed: stacked {per_k_stacked:.2f} s for {M} seeds, alone "
               f"{per_k_alone:.2f} s for one (median): {M} seeds stacked cost {per_k_stacked / per_k_alone:.2f}x "
               f"one seed, {M * per_k_alone / per_k_stacked:.1f}x less than {M} runs alone")
+        cpu_k_stacked = 1000 * total["cpu_s"] / total["steps"]
+        cpu_k_alone = np.median([1000 * r["total"]["cpu_s"] / r["total"]["steps"] for r in solo])
+        print(f"  CPU s per 1 000 env steps of every seed (evaluations included): stacked {cpu_k_stacked:.2f} s for "
+              f"{M} seeds, alone {cpu_k_alone:.2f} s for one (median): {cpu_k_stacked / cpu_k_alone:.2f}x one seed")
         same = sum(a["reached"] == b["reached"] and a.get("step") == b.get("step") for a, b in zip(results, solo))
         print(f"  members that count at the same step as when trained alone (or miss alike): {same}/{M}")
 

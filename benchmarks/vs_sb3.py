@@ -127,9 +127,9 @@ def make_env(port: str):
 
 def summarize(steps, updates, hits, marks, train_seconds, end_step, scores) -> dict:
     """One run's figures: where it counts as near-optimal, or its best score."""
-    worst = [float(np.min(s)) for s in scores]
-    b = int(np.argmax(worst))
-    out = {"reached": False, "end_step": int(end_step), "best": worst[b], "best_step": int(steps[b])}
+    worst = np.array([np.min(s) for s in scores])
+    b = int(np.lexsort((np.array([np.mean(s) for s in scores]), worst))[-1])  # ties: the better mean
+    out = {"reached": False, "end_step": int(end_step), "best": float(worst[b]), "best_step": int(steps[b])}
     hit = first_near_optimal({"eval/near_optimal": hits, "eval/step": steps, "eval/updates": updates,
                               "eval/seconds": train_seconds}, CONSECUTIVE)
     if hit is not None:

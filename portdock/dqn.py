@@ -54,9 +54,14 @@ __all__ = ["DQNConfig", "DQN", "train_dqn", "book_config", "first_near_optimal",
 
 @dataclass(frozen=True)
 class DQNConfig:
-    """Hyperparameters of :class:`DQN`. Defaults are the paper's Table II where it gives one.
+    """Hyperparameters of :class:`DQN`.
 
-    Chapters vary them with ``dataclasses.replace(config, learning_rate=3e-4)``.
+    The fields in the first group default to the paper's Table II; the others are this
+    package's choices (Table II's "iterations in model update, 10^4" is read as the PBT
+    interval, see :mod:`portdock.pbt`). The defaults are Double DQN with prioritized
+    replay, the paper's learner; ``double=False, prioritized=False`` is plain DQN.
+    Chapters vary them with ``dataclasses.replace(config, learning_rate=3e-4)`` or
+    :func:`book_config`.
     """
 
     # -- the paper's Table II --------------------------------------------------------
@@ -91,7 +96,8 @@ class DQNConfig:
     epsilon: str = "linear"
     """ε schedule over env steps: "linear", "exponential" or "paper" (eq. 7)"""
     epsilon_end: float = 0.05
-    """final (or minimal) exploration rate"""
+    """final exploration rate of the linear and paper schedules; the exponential schedule
+    passes it at the end of ``epsilon_fraction`` and keeps decaying towards 0 (chapter 6)"""
     epsilon_fraction: float = 0.3
     """fraction of ``total_steps`` over which ε falls"""
     shaping: float = 0.0

@@ -145,18 +145,21 @@ def plot_learning_curves(histories, label=None, ax=None, colour=None, key="eval/
     """Median (line) and interquartile range (band) over seeds of a learner's exact score.
 
     ``histories`` are the per-seed dicts a trainer returns; the score at each evaluation
-    is the worse of the starts, so a curve at 1 means optimal from every start.
+    is the worse of the starts, so a curve at 1 means optimal from every start. Scores
+    below -1 (far worse than random) are drawn at -1, so the interesting range stays
+    readable.
     """
     ax = _axes(ax)
     steps = np.asarray(histories[0]["eval/step"])
     scores = np.array([np.min(np.asarray(h[key]), axis=1) for h in histories])
+    scores = np.maximum(scores, -1.0)
     q1, med, q3 = np.percentile(scores, [25, 50, 75], axis=0)
     (line,) = ax.plot(steps, med, label=label, color=colour)
     ax.fill_between(steps, q1, q3, color=line.get_color(), alpha=0.25)
     ax.set_xlabel("env steps per learner")
     ax.set_ylabel("exact score (worst start)")
     ax.axhline(0.98, color="0.5", linestyle=":", linewidth=1)
-    lower = min(-0.1, float(np.nanmin(q1)) - 0.05)
+    lower = min(-0.1, float(np.nanmin(q1)) - 0.05)  # at least -1.05, see the clip above
     if getattr(ax, "_portdock_curves", False):  # several curves on one axis: never clip one
         lower = min(lower, ax.get_ylim()[0])
     ax._portdock_curves = True
