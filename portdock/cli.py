@@ -135,6 +135,8 @@ def _plan(args) -> int:
     start = pm.starts[0]
     stats = planning.policy_statistics(env, policy)
     grid_path = planning.nominal_path(env, policy, start)
+    # a bump against the chart's edge repeats a cell; it is not a move of the path
+    grid_path = [c for i, c in enumerate(grid_path) if i == 0 or c != grid_path[i - 1]]
     success = grid_path[-1] == pm.goal
     route = report = None
     if success:
