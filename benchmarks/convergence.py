@@ -19,9 +19,11 @@ seed is trained alone, so its seconds are its own; then all seeds of ``--stacked
 trained once more stacked in one :class:`portdock.dqn.DQN` object, to show what ``M``
 seeds cost together against one::
 
-    python benchmarks/convergence.py            # full run (see --help for the budget)
+    python benchmarks/convergence.py            # full run, about 7 minutes on 2 lightly loaded cores
     python benchmarks/convergence.py --quick    # smoke run, under 2 minutes
-    python benchmarks/convergence.py --learners ddqn_per --set hidden=256,256
+    # the fastest variant found so far (needs ~180k-290k env steps and 2 minutes a seed):
+    python benchmarks/convergence.py --learners ddqn_per --seeds 3 --stacked "" --max-steps 400000 \
+        --set hidden=128,128 --set batch_size=256 --set buffer_size=100000 --set updates_per_iteration=4
 
 Seconds are given three ways: ``train s``, the wall clock of collecting and learning
 only (``history["eval/seconds"]``; evaluations excluded), ``wall s``, everything since
