@@ -13,7 +13,7 @@ from gymnasium import spaces
 
 from . import maps
 from .expansion import choose_depth, complexity
-from .model import ACTION_NAMES, COLLIDED, DOCKED, PortModel, Rewards
+from .model import ACTION_NAMES, PortModel, Rewards
 from .wind import WindField, check_level
 
 __all__ = ["PortDockingEnv", "ENV_ID", "DEFAULT_MAX_EPISODE_STEPS", "OBSERVATIONS", "EVENTS", "encode"]
@@ -229,8 +229,6 @@ class PortDockingEnv(gym.Env):
         u = self.np_random.random()
         self._cell, reward, terminated, event = self.model.simulate(self._cell, int(action), u)
         info = {"cell": self._cell, "event": EVENTS[event]}
-        if self.render_mode == "ansi":
-            pass  # rendering is on demand through render()
         return self._obs(), float(reward), bool(terminated), False, info
 
     # -- rendering ------------------------------------------------------------------
@@ -261,7 +259,3 @@ class PortDockingEnv(gym.Env):
         if self._cell is not None:
             image[self._cell] = (250, 230, 40)
         return np.kron(image.astype(np.uint8), np.ones((scale, scale, 1), dtype=np.uint8))
-
-
-def _event_name(event: int) -> str:  # pragma: no cover - tiny helper kept for clarity
-    return {DOCKED: "docked", COLLIDED: "collided"}.get(event, "moved")
