@@ -61,8 +61,9 @@ from portdock.dqn import DQN, book_config, chart_potential, distance_potential, 
 from portdock.evaluation import Scorer  # noqa: E402
 from portdock.networks import state_features  # noqa: E402
 
+from convergence import CONSECUTIVE, load, outcome  # noqa: E402  (this folder: the shared figures)
+
 WIND = "medium"
-CONSECUTIVE = 3
 TARGET_SPEEDUP = 5.0  # ours vs SB3, wall clock to near-optimal (the issue's target; not checked)
 INSTALL = """stable-baselines3 is not installed in this interpreter ({exe}). It is kept out of the
 project's .venv; install it into a throwaway venv that sees the project's packages:
@@ -73,11 +74,6 @@ project's .venv; install it into a throwaway venv that sees the project's packag
     /tmp/benchvenv/bin/pip install -r requirements-bench.txt
     /tmp/benchvenv/bin/python benchmarks/vs_sb3.py
 """
-
-
-def load() -> str:
-    """The 1-minute load average, to read next to a timing."""
-    return f"{os.getloadavg()[0]:.1f}"
 
 
 def import_sb3():
@@ -125,20 +121,6 @@ def make_env(port: str):
     return portdock.PortDockingEnv(port_map, wind=WIND)
 
 
-def summarize(steps, updates, hits, marks, train_seconds, end_step, scores) -> dict:
-    """One run's figures: where it counts as near-optimal, or its best score."""
-    worst = np.array([np.min(s) for s in scores])
-    b = int(np.lexsort((np.array([np.mean(s) for s in scores]), worst))[-1])  # ties: the better mean
-    out = {"reached": False, "end_step": int(end_step), "best": float(worst[b]), "best_step": int(steps[b])}
-    hit = first_near_optimal({"eval/near_optimal": hits, "eval/step": steps, "eval/updates": updates,
-                              "eval/seconds": train_seconds}, CONSECUTIVE)
-    if hit is not None:
-        i = hit["index"]
-        out.update(reached=True, step=int(hit["step"]), updates=int(hit["updates"]), train_s=float(hit["seconds"]),
-                   wall_s=marks[i][0], cpu_s=marks[i][1])
-    return out
-
-
 # -- ours ----------------------------------------------------------------------------
 def run_ours(port: str, cfg, seed: int) -> dict:
     env = make_env(port)
@@ -157,8 +139,8 @@ def run_ours(port: str, cfg, seed: int) -> dict:
     agent.run(progress=False, stop_when_near_optimal=True)
     train_cpu = time.process_time() - c0 - eval_cpu[0]
     h = agent.histories[0]
-    out = summarize(h["eval/step"], h["eval/updates"], h["eval/near_optimal"], marks, h["eval/seconds"], agent.step,
-                    h["eval/score"])
+    out = outcome(h["eval/step"], h["eval/updates"], h["eval/score"], h["eval/near_optimal"], marks,
+                  h["eval/seconds"], agent.step)
     out.update(sps=agent.step / agent.seconds, cpu_sps=agent.step / train_cpu, load=load())
     return out
 
@@ -238,8 +220,8 @@ def run_sb3(port: str, cfg, seed: int) -> dict:
     sb3.learn(total_timesteps=cfg.total_steps, callback=callback)
     train_wall = time.perf_counter() - callback.w0 - callback.eval_wall
     train_cpu = time.process_time() - callback.c0 - callback.eval_cpu
-    out = summarize(rec["step"], rec["updates"], rec["hits"], rec["marks"], rec["train"], sb3.num_timesteps,
-                    rec["scores"])
+    out = outcome(rec["step"], rec["updates"], rec["scores"], rec["hits"], rec["marks"], rec["train"],
+                  sb3.num_timesteps)
     out.update(sps=sb3.num_timesteps / train_wall, cpu_sps=sb3.num_timesteps / train_cpu, load=load())
     return out
 
