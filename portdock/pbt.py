@@ -14,7 +14,7 @@ A population of Double DQN + PER members trains side by side in one :class:`DQN`
 
 The lineage (who copied whom, when) and every member's learning rate over time are
 recorded; :meth:`PBT.schedule_of` extracts the learning-rate schedule the best member
-inherited, and :func:`replay_schedule` trains a single learner with it.
+inherited, and :func:`replay_schedule` trains fresh learners with it.
 
 Introduced in chapter 7, *Population Based Training*.
 """
@@ -167,14 +167,23 @@ class PBT:
         return pieces
 
 
-def replay_schedule(env, config: DQNConfig, schedule, seed: int = 0, progress: bool = False):
-    """Train one learner whose learning rate follows ``schedule`` (from :meth:`PBT.schedule_of`)."""
-    schedule = sorted(schedule)
-    agent = DQN(env, dataclasses.replace(config, learning_rate=schedule[0][1]), seeds=[seed])
+def replay_schedule(env, config: DQNConfig, schedule, seeds=(0,), progress: bool = False):
+    """Train learners whose learning rate follows ``schedule`` (from :meth:`PBT.schedule_of`).
+
+    ``schedule`` is ``[(from_update, lr), ...]``; after every iteration each learner's
+    rate is set to the last entry whose ``from_update`` it has reached. One learner per
+    seed in ``seeds`` (an int is one seed), all side by side in one :class:`DQN`.
+    Returns ``(agent, histories)``.
+    """
+    schedule = sorted((int(u), float(lr)) for u, lr in schedule)
+    if not schedule or schedule[0][0] != 0:
+        raise ValueError("a schedule starts at update 0: [(0, lr0), (u1, lr1), ...]")
+    seeds = [seeds] if isinstance(seeds, (int, np.integer)) else list(seeds)
+    agent = DQN(env, dataclasses.replace(config, learning_rate=schedule[0][1]), seeds=seeds)
+    starts = np.array([u for u, _ in schedule])
 
     def follow(a: DQN) -> bool:
-        lr = [v for u, v in schedule if u <= a.updates][-1]
-        a.optimizer.lr[0] = lr
+        a.optimizer.lr[:] = schedule[int(np.searchsorted(starts, a.updates, side="right")) - 1][1]
         return False
 
     return agent, agent.run(progress=progress, callback=follow)

@@ -25,7 +25,7 @@ from scipy.interpolate import splev, splprep
 from scipy.spatial import cKDTree
 
 __all__ = ["Route", "RouteReport", "Clearance", "RouteError", "FALLBACKS", "turning_points",
-           "simplify_turns", "smooth", "clearance", "collides", "plan_route"]
+           "simplify_turns", "smooth", "clearance", "clearance_profile", "collides", "plan_route"]
 
 _TOL = 1e-9
 _PIECES_PER_CELL = 4  # distances are exact whatever this; shorter pieces prune better
@@ -289,6 +289,18 @@ def clearance(route_points, land, cell_size: float | None = None) -> Clearance:
     d, where = _LandIndex(land).polyline(route_points)
     i = int(np.argmin(d))
     return Clearance(float(d[i]), None if size is None else float(d[i] * size), where[i])
+
+
+def clearance_profile(route_points, land) -> np.ndarray:
+    """``(N,)`` distance in cells from each route sample to the nearest land square.
+
+    Exact for the samples themselves (0 on an edge, minus the depth inside land); the
+    least distance of the whole polyline between them is :func:`clearance`. ``land`` is a
+    boolean grid or a :class:`PortMap`. Draw it against ``Route.arc_length``.
+    """
+    land, _ = _land_of(land)
+    q = np.asarray(route_points, dtype=np.float64).reshape(-1, 2)
+    return _LandIndex(land).signed(q)
 
 
 def collides(route_points, land) -> bool:

@@ -6,7 +6,8 @@ import torch
 
 from portdock import PortDockingEnv, maps
 from portdock.dqn import book_config
-from portdock.pbt import PBT, PBTConfig, truncation_selection
+from portdock.networks import StackedAdam
+from portdock.pbt import PBT, PBTConfig, replay_schedule, truncation_selection
 
 
 def test_truncation_picks_exactly_the_bottom_and_top_20_percent():
@@ -73,3 +74,28 @@ def test_bad_population_settings_raise():
         PBTConfig(members=1)
     with pytest.raises(ValueError, match="truncation"):
         PBTConfig(truncation=0.7)
+
+
+def test_replay_schedule_sets_the_scheduled_rate_at_every_update(monkeypatch):
+    env = PortDockingEnv(maps.training_harbour(), wind="low")
+    cfg = book_config(total_steps=1_200, learning_starts=200, eval_every=200, n_envs=4, hidden=(16,))
+    schedule = [(0, 1e-3), (60, 4e-4), (150, 2e-3)]
+    seen = []  # the rates of every learner at each optimizer step; step k is update k
+    step = StackedAdam.step
+
+    def spy(self):
+        seen.append(self.lr.tolist())
+        step(self)
+
+    monkeypatch.setattr(StackedAdam, "step", spy)
+    agent, histories = replay_schedule(env, cfg, schedule, seeds=[0, 1])
+    assert len(histories) == 2 and agent.updates == len(seen) == 2 * (1_200 - 200) // 4 + 2
+    # the rate is set after every iteration (updates_per_iteration updates) from the count
+    # reached, so update u sees the schedule at the count of the last iteration's end
+    for u, lrs in enumerate(seen):
+        done = u - u % cfg.updates_per_iteration
+        want = 1e-3 if done < 60 else 4e-4 if done < 150 else 2e-3
+        assert lrs == pytest.approx([want, want], rel=1e-6)
+    assert histories[0]["charts/learning_rate"][-1] == pytest.approx(2e-3, rel=1e-6)
+    with pytest.raises(ValueError, match="starts at update 0"):
+        replay_schedule(env, cfg, [(10, 1e-3)])

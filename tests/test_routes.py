@@ -8,8 +8,8 @@ import pytest
 
 from portdock import PortMap, maps
 from portdock.planning import astar
-from portdock.routes import (RouteError, clearance, collides, plan_route, simplify_turns,
-                             smooth, turning_points)
+from portdock.routes import (RouteError, clearance, clearance_profile, collides, plan_route,
+                             simplify_turns, smooth, turning_points)
 
 
 def circle(radius, n=40, clockwise=False):
@@ -109,6 +109,16 @@ def test_clearance_of_a_straight_route_past_one_land_cell():
     assert collides([(2.0, 0.0), (2.0, 12.0)], land)  # leaves the grid
     pm = PortMap.from_array(land, [(0, 0)], (9, 11), cell_size=2.0)
     assert clearance(route, pm).metres == pytest.approx(3.0)
+
+
+def test_clearance_profile_gives_each_sample_its_distance_to_land():
+    land = np.zeros((10, 12), bool)
+    land[4, 5] = True  # the square rows 3.5..4.5, cols 4.5..5.5
+    pts = [(2.0, 5.0), (2.0, 2.5), (3.5, 5.0), (4.0, 5.2), (0.5, 9.5)]
+    expected = [1.5, np.hypot(1.5, 2.0), 0.0, -0.3, np.hypot(3.0, 4.0)]  # -0.3: 0.3 inside the edge
+    assert clearance_profile(pts, land) == pytest.approx(expected)
+    route = smooth([(1.0, 0.0), (2.0, 6.0), (1.0, 11.0)])
+    assert clearance_profile(route.points, land).min() >= clearance(route.points, land).cells - 1e-9
 
 
 def test_clearance_catches_a_corner_clipped_between_samples():
