@@ -14,3 +14,9 @@ parts:
       - file: book/04_double_dqn
       - file: book/05_prioritized_replay
       - file: book/06_dynamic_epsilon
+      - file: book/07_population_based_training
+  - caption: Docking
+    numbered: true
+    chapters:
+      - file: book/08_wind_and_expansion
+      - file: book/09_final_route

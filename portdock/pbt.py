@@ -48,6 +48,10 @@ class PBTConfig:
     """initial learning rates are drawn log-uniformly from this range (step 1)"""
     eval_episodes: int = 10
     """episodes averaged into a member's Eval value (step 3)"""
+    ranking: str = "returns"
+    """what step 3 ranks by: "returns", the mean of the last ``eval_episodes`` training
+    episode returns (the paper), or "exact", the exact score of the member's greedy
+    policy from the map's starts (worse start; noise-free, see chapter 7)"""
     seed: int = 0
     """seeds the initial rates, the donors and the perturbations (and the members' seeds)"""
 
@@ -58,6 +62,8 @@ class PBTConfig:
             raise ValueError(f"truncation must be in (0, 0.5], got {self.truncation}")
         if self.interval < 1:
             raise ValueError(f"interval must be at least 1 update, got {self.interval}")
+        if self.ranking not in ("returns", "exact"):
+            raise ValueError(f"ranking must be 'returns' or 'exact', got {self.ranking!r}")
 
 
 def truncation_selection(evals: np.ndarray, fraction: float) -> tuple[np.ndarray, np.ndarray]:
@@ -93,7 +99,14 @@ class PBT:
 
     # -- steps 3, 5, 6 ---------------------------------------------------------------
     def member_evals(self) -> np.ndarray:
-        """Step 3: each member's mean of its last ``eval_episodes`` episode returns."""
+        """Step 3: each member's Eval, by ``PBTConfig.ranking``.
+
+        ``"returns"``: the mean of its last ``eval_episodes`` episode returns (``-inf``
+        before its first episode ends); ``"exact"``: the exact score of its greedy policy
+        from the worse of the map's starts.
+        """
+        if self.pbt.ranking == "exact":
+            return np.array([self.agent.scorer(p).score.min() for p in self.agent.greedy_policies()])
         n = self.pbt.eval_episodes
         out = []
         for h in self.agent.histories:

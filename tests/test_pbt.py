@@ -1,5 +1,7 @@
 """Population Based Training: truncation, exploit (copy) and explore (perturb) as in Fig. 3."""
 
+import dataclasses
+
 import numpy as np
 import pytest
 import torch
@@ -99,3 +101,14 @@ def test_replay_schedule_sets_the_scheduled_rate_at_every_update(monkeypatch):
     assert histories[0]["charts/learning_rate"][-1] == pytest.approx(2e-3, rel=1e-6)
     with pytest.raises(ValueError, match="starts at update 0"):
         replay_schedule(env, cfg, [(10, 1e-3)])
+
+
+def test_exact_ranking_ranks_by_the_greedy_policies_exact_scores():
+    pop = _population()
+    pop.agent.run(until=800, progress=False)
+    exact = PBT(pop.agent.env, pop.agent.config, dataclasses.replace(pop.pbt, ranking="exact"))
+    exact.agent = pop.agent  # the same trained members, ranked the other way
+    want = [pop.agent.scorer(p).score.min() for p in pop.agent.greedy_policies()]
+    np.testing.assert_allclose(exact.member_evals(), want)
+    with pytest.raises(ValueError, match="ranking"):
+        PBTConfig(ranking="loss")

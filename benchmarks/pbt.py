@@ -1,0 +1,120 @@
+"""Population Based Training: what a population costs, and what it reaches against a grid.
+
+Two figures, on the training harbour (``portdock.maps.training_harbour()``) under medium
+wind with the book's settings (:func:`portdock.dqn.book_config`, ``--steps`` env steps
+per member):
+
+1. **Cost.** Wall and CPU seconds of a ``--members`` population (:class:`portdock.pbt.PBT`,
+   all members in one batched :class:`portdock.dqn.DQN`) against one agent trained for
+   the same number of env steps and gradient updates. The issue's target: the population
+   at most 3x one agent's wall time on these 2 cores.
+2. **Reach.** For each of ``--seeds`` independent populations, the members' *late score*
+   (the median, over the last 5 exact evaluations, of the greedy policy's score from the
+   worse start: 1 optimal, 0 uniform-random; the median makes it robust to a greedy
+   policy flipping for one evaluation) for PBT ranked as in the paper (mean of the last
+   10 episode returns), PBT ranked by the exact score (``ranking="exact"``), and a grid
+   of fixed learning rates spaced evenly in log over PBT's initial range, with the same
+   members, steps and updates. Printed: best, median and worst member, and the share of
+   (member, evaluation) pairs in the second half of training that are near-optimal.
+
+::
+
+    python benchmarks/pbt.py              # 10 members, 3 populations, 20 000 steps: about 2 minutes
+    python benchmarks/pbt.py --quick      # 4 members, 1 population, 4 000 steps
+
+Torch runs on one thread. Nothing is asserted, since timings depend on the machine.
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import platform
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+import torch
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1]))  # run from a checkout
+from portdock import PortDockingEnv, maps  # noqa: E402
+from portdock.dqn import DQN, book_config  # noqa: E402
+from portdock.pbt import PBT, PBTConfig  # noqa: E402
+
+TARGET = 3.0  # the population's wall time over one agent's (the issue's target; not checked)
+LATE = 5      # evaluations in the late score
+
+
+def late_scores(histories) -> np.ndarray:
+    """Each member's median worse-start score over its last ``LATE`` evaluations."""
+    return np.array([np.median(np.min(np.asarray(h["eval/score"][-LATE:]), axis=1)) for h in histories])
+
+
+def stable_share(histories) -> float:
+    """Share of (member, evaluation) pairs in the second half of training that are near-optimal."""
+    flags = np.array([h["eval/near_optimal"] for h in histories])
+    return float(flags[:, flags.shape[1] // 2:].mean())
+
+
+def timed(fn):
+    w, c = time.perf_counter(), time.process_time()
+    out = fn()
+    return out, time.perf_counter() - w, time.process_time() - c
+
+
+def main(argv=None) -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--members", type=int, default=10)
+    parser.add_argument("--seeds", type=int, default=3, help="independent populations (and grids)")
+    parser.add_argument("--steps", type=int, default=20_000, help="env steps per member")
+    parser.add_argument("--interval", type=int, default=250, help="gradient updates between exploit steps")
+    parser.add_argument("--quick", action="store_true", help="4 members, 1 population, 4 000 steps")
+    args = parser.parse_args(argv)
+    if args.quick:
+        args.members, args.seeds, args.steps = 4, 1, 4_000
+    torch.set_num_threads(1)
+    env = PortDockingEnv(maps.training_harbour(), wind="medium")
+    config = book_config(total_steps=args.steps)
+    print(f"portdock PBT benchmark: {platform.processor() or platform.machine()}, {os.cpu_count()} cores, "
+          f"torch {torch.__version__} on 1 thread; training harbour, medium wind, {args.steps:,} env steps "
+          f"per member, interval {args.interval} updates\n")
+
+    # 1. cost: one agent, then the population, the same steps and updates per member
+    one = DQN(env, config, seeds=[0])
+    _, w1, c1 = timed(lambda: one.run(progress=False))
+    pop = PBT(env, config, PBTConfig(members=args.members, interval=args.interval, seed=0))
+    _, wp, cp = timed(lambda: pop.run(progress=False))
+    assert pop.agent.updates == one.updates
+    print(f"cost, {one.updates} updates per member:")
+    print(f"  one agent          {w1:7.1f} s wall {c1:7.1f} s CPU")
+    print(f"  {args.members:2d} members (PBT)  {wp:7.1f} s wall {cp:7.1f} s CPU   "
+          f"= {wp / w1:.2f}x one agent's wall time (target <= {TARGET:g}x), "
+          f"{args.members * w1 / wp:.1f}x faster than {args.members} agents one after another\n")
+
+    # 2. reach: PBT (paper's ranking), PBT (exact ranking) and the fixed-rate grid
+    rates = np.geomspace(*PBTConfig().lr_range, args.members)
+    rows = {"PBT, paper": [], "PBT, exact": [], "grid": []}
+    for seed in range(args.seeds):
+        for arm, ranking in [("PBT, paper", "returns"), ("PBT, exact", "exact")]:
+            p = PBT(env, config, PBTConfig(members=args.members, interval=args.interval, seed=seed, ranking=ranking))
+            rows[arm].append(p.run(progress=False))
+        grid = DQN(env, config, seeds=[seed * 1000 + i for i in range(args.members)],
+                   learning_rates=torch.tensor(rates, dtype=torch.float32))
+        rows["grid"].append(grid.run(progress=False))
+    print(f"reach: late score of the members (median of the last {LATE} exact evaluations, worse start), "
+          f"{args.members} members per arm")
+    print(f"{'arm':12s} {'population':>10s} {'best':>7s} {'median':>7s} {'worst':>7s} {'near-optimal, 2nd half':>23s}")
+    for arm, runs in rows.items():
+        for seed, histories in enumerate(runs):
+            s = late_scores(histories)
+            print(f"{arm:12s} {seed:10d} {s.max():7.3f} {np.median(s):7.3f} {s.min():7.3f} "
+                  f"{stable_share(histories):23.0%}")
+        all_s = np.concatenate([late_scores(h) for h in runs])
+        print(f"{arm:12s} {'all':>10s} {all_s.max():7.3f} {np.median(all_s):7.3f} {all_s.min():7.3f} "
+              f"{np.mean([stable_share(h) for h in runs]):23.0%}")
+    print(f"\ngrid rates: {np.array2string(rates, precision=5)}")
+
+
+if __name__ == "__main__":
+    main()
