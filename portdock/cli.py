@@ -50,6 +50,8 @@ def build_parser() -> argparse.ArgumentParser:
         sp.add_argument("--wind-direction", choices=["E", "S", "W", "N"], help="one direction for every zone")
         sp.add_argument("--wind-seed", type=int, default=0, help="seed of the wind zones")
         sp.add_argument("--expansion", type=int, default=None, help="expansion depth (default: chosen by the rule)")
+        sp.add_argument("--collision", type=float, default=None,
+                        help="reward on hitting land (default -10); deep expansion needs a larger penalty, e.g. -50")
         sp.add_argument("--seed", type=int, default=0, help="training seed")
         sp.add_argument("--steps", type=int, default=None, help="training budget in env steps")
         sp.add_argument("--no-progress", action="store_true", help="hide the progress bar")
@@ -93,10 +95,28 @@ def _load_map(args):
 
 def _task(args):
     from .env import PortDockingEnv
+    from .model import Rewards
 
     pm = _load_map(args)
+    rewards = Rewards() if args.collision is None else Rewards(collision=args.collision)
+    if rewards.collision >= 0:
+        raise CLIError(f"--collision must be negative (a penalty), got {args.collision:g}")
     return PortDockingEnv(pm, wind=args.wind, wind_direction=args.wind_direction,
-                          wind_seed=args.wind_seed, expansion_depth=args.expansion)
+                          wind_seed=args.wind_seed, expansion_depth=args.expansion, rewards=rewards)
+
+
+def _warn_if_the_optimum_does_not_dock(env, scorer) -> float:
+    """Warn on stderr when even the exact optimum fails to dock; returns its worst success."""
+    from . import planning
+
+    best = planning.policy_statistics(env, scorer.optimal_policy)
+    worst = float(best.success.min())
+    if worst < 0.99:
+        print(f"portdock: warning: even the optimal policy docks with probability only {worst:.2f} "
+              f"from its worst start: on this task a collision ({env.model.rewards.collision:g}) or loitering "
+              "costs less than the expansion penalties on the way in. Raise the penalty "
+              "(--collision -50) or lower --expansion.", file=sys.stderr)
+    return worst
 
 
 def _config(args, env):
@@ -131,6 +151,7 @@ def _plan(args) -> int:
     agent.run(progress=not args.no_progress)
     seconds = time.perf_counter() - t0
     policy = agent.greedy_policies()[0]
+    optimal_success = _warn_if_the_optimum_does_not_dock(env, agent.scorer)
     pm = env.port_map
     start = pm.starts[0]
     stats = planning.policy_statistics(env, policy)
@@ -154,6 +175,7 @@ def _plan(args) -> int:
         "policy_return": float(stats.returns[0]),
         "optimal_return": float(agent.scorer.g_star[0]),
         "success_probability": float(stats.success[0]),
+        "optimal_success_probability": optimal_success,
         "env_steps": int(agent.step), "seconds": round(seconds, 2),
     }
     if args.json:

@@ -58,3 +58,16 @@ def test_train_refuses_to_overwrite_and_resumes(tmp_path, capsys):
     assert "pass --resume" in capsys.readouterr().err
     assert main(args[:4] + ["4000"] + args[5:] + ["--resume"]) == 0
     assert "trained to 4000" in capsys.readouterr().out
+
+
+def test_plan_warns_when_even_the_optimum_does_not_dock(tmp_path, capsys):
+    # high wind blowing north on the marina, expansion depth 4: with the default collision
+    # reward (-10) the exact optimum steers into land (chapter 8); -50 makes it dock again
+    argv = ["plan", "--wind", "high", "--wind-direction", "N", "--steps", "600", "--no-progress"]
+    main(argv + ["--json", str(tmp_path / "a.json")])
+    assert "even the optimal policy docks" in capsys.readouterr().err
+    assert json.loads((tmp_path / "a.json").read_text())["optimal_success_probability"] < 0.5
+    main(argv + ["--collision", "-50", "--json", str(tmp_path / "b.json")])
+    assert "warning" not in capsys.readouterr().err
+    assert json.loads((tmp_path / "b.json").read_text())["optimal_success_probability"] >= 0.99
+    assert main(argv + ["--collision", "5"]) == 2
