@@ -43,8 +43,8 @@ from tqdm.auto import tqdm
 
 from . import checkpoint as ckpt
 from .evaluation import Scorer
-from .networks import StackedAdam, StackedQNetwork, clip_grad_norm_per_member, state_features
-from .replay import PrioritizedReplayBuffer, ReplayBuffer
+from .networks import StackedAdam, StackedQNetwork, flush_denormals, state_features
+from .stacked_replay import StackedPrioritizedReplayBuffer, StackedReplayBuffer
 from .schedules import ExponentialSchedule, LinearSchedule, PaperEpsilon
 from .vector import BatchedPortEnv
 
@@ -266,9 +266,13 @@ class DQN:
         env_seeds = [int(np.random.SeedSequence([s, 0, i]).generate_state(1)[0]) for s in self.seeds for i in range(n)]
         self.states = self.envs.reset(seed=env_seeds).reshape(M, n)
         self.rngs = [np.random.default_rng([s, 1]) for s in self.seeds]
-        buffer_cls = PrioritizedReplayBuffer if cfg.prioritized else ReplayBuffer
-        kwargs = {"alpha": cfg.alpha, "eps": cfg.priority_eps} if cfg.prioritized else {}
-        self.buffers = [buffer_cls(cfg.buffer_size, rng=np.random.default_rng([s, 2]), **kwargs) for s in self.seeds]
+        # every learner's replay memory in one (row m is learner m's), each with its own generator
+        replay_rngs = [np.random.default_rng([s, 2]) for s in self.seeds]
+        if cfg.prioritized:
+            self.replay = StackedPrioritizedReplayBuffer(replay_rngs, cfg.buffer_size, alpha=cfg.alpha,
+                                                         eps=cfg.priority_eps)
+        else:
+            self.replay = StackedReplayBuffer(replay_rngs, cfg.buffer_size)
         features = state_features(model, cfg.features)
         self.online = StackedQNetwork(features, self.seeds, cfg.hidden)
         self.target = copy.deepcopy(self.online)
@@ -284,6 +288,15 @@ class DQN:
         self._loss_count = 0
         self.histories = [self._new_history() for _ in self.seeds]
 
+    @property
+    def buffers(self) -> list:
+        """Each learner's replay memory as a single :mod:`portdock.replay` buffer (copies).
+
+        Training keeps them in one :attr:`replay`; these are snapshots to inspect or sample
+        from, with copies of the generators, so using them leaves training untouched.
+        """
+        return [self.replay.member(m) for m in range(self.members)]
+
     @staticmethod
     def _new_history() -> dict:
         keys = ["charts/episodic_return", "charts/episode_step", "eval/step", "eval/updates",
@@ -295,7 +308,7 @@ class DQN:
     def act(self, states: np.ndarray, epsilon: float) -> np.ndarray:
         """ε-greedy actions ``(M, n)`` for states ``(M, n)``, one batched network call."""
         with torch.no_grad():
-            q = self.online(torch.as_tensor(states))
+            q = self.online(torch.from_numpy(states))
         actions = q.argmax(dim=-1).numpy()
         for m, rng in enumerate(self.rngs):
             explore = rng.random(states.shape[1]) < epsilon
@@ -313,8 +326,7 @@ class DQN:
         rewards = rewards.reshape(M, n)
         # potential-based shaping, F = γ Φ(s') - Φ(s) with Φ = 0 after termination
         train_r = rewards + cfg.gamma * self.potential[final] * ~terminated - self.potential[self.states]
-        for m, buf in enumerate(self.buffers):
-            buf.add(self.states[m], actions[m], train_r[m], final[m], terminated[m])
+        self.replay.add(self.states, actions, train_r, final, terminated)  # line 5, every learner at once
         self.step += n
         ended = (info["episode_length"] > 0).reshape(M, n)
         for m in np.flatnonzero(ended.any(axis=1)):
@@ -346,28 +358,24 @@ class DQN:
                 v_next = q_next.max(dim=-1).values  # eq. (3): max over the target net
             return rewards + cfg.gamma * (1.0 - terminated) * v_next
 
+    @flush_denormals()  # decaying Adam moments go denormal, and slow
     def update(self) -> None:
         """One gradient step for every learner (Algorithm 1, lines 7-15)."""
         cfg = self.config
-        beta = self.beta()
-        samples = [buf.sample(cfg.batch_size, beta) for buf in self.buffers]
-        stack = lambda name, dtype: torch.as_tensor(np.stack([getattr(s, name) for s in samples]), dtype=dtype)
-        states, actions = stack("obs", torch.int64), stack("actions", torch.int64)
-        rewards, next_states = stack("rewards", torch.float32), stack("next_obs", torch.int64)
-        terminated, weights = stack("terminated", torch.float32), stack("weights", torch.float32)
-        y = self.td_targets(rewards, next_states, terminated)
-        q = self.online(states).gather(-1, actions.unsqueeze(-1)).squeeze(-1)
-        delta = y - q
+        s = self.replay.sample(cfg.batch_size, self.beta())  # lines 8-9: (M, B) arrays, row m from learner m's memory
+        actions, rewards = torch.from_numpy(s.actions), torch.from_numpy(s.rewards)
+        terminated, weights = torch.from_numpy(s.terminated).float(), torch.from_numpy(s.weights)
+        next_states = torch.from_numpy(s.next_obs)
+        y = self.td_targets(rewards, next_states, terminated)  # line 10
+        q = self.online(torch.from_numpy(s.obs)).gather(-1, actions.unsqueeze(-1)).squeeze(-1)
         # importance-weighted Huber loss, averaged per learner, summed over learners
         loss_each = F.huber_loss(q, y, reduction="none", delta=cfg.huber_delta)
         loss = (weights * loss_each).mean(dim=1)
         self.optimizer.zero_grad()
         loss.sum().backward()
-        clip_grad_norm_per_member(self.online.parameters(), cfg.max_grad_norm)
+        self.optimizer.clip_grad_norm_(cfg.max_grad_norm)  # per learner
         self.optimizer.step()
-        td = delta.detach().abs().numpy()
-        for m, (buf, s) in enumerate(zip(self.buffers, samples)):
-            buf.update_priorities(s.indices, td[m])  # Algorithm 1, line 11
+        self.replay.update_priorities(s.indices, (y - q.detach()).abs_().numpy())  # line 11: |delta|
         self.updates += 1
         self._loss_sum += loss.detach().numpy()
         self._loss_count += 1
@@ -460,7 +468,7 @@ class DQN:
             "online": self.online.state_dict(),
             "target": self.target.state_dict(),
             "optimizer": self.optimizer.state_dict(),
-            "buffers": [buf.state_dict() for buf in self.buffers],
+            "replay": self.replay.state_dict(),
             "rngs": json.dumps([r.bit_generator.state for r in self.rngs]),
             "envs": self.envs.state_dict(),
             "states": torch.as_tensor(self.states),
@@ -480,8 +488,7 @@ class DQN:
         agent.online.load_state_dict(state["online"])
         agent.target.load_state_dict(state["target"])
         agent.optimizer.load_state_dict(state["optimizer"])
-        for buf, s in zip(agent.buffers, state["buffers"]):
-            buf.load_state_dict(s)
+        agent.replay.load_state_dict(state["replay"])
         for rng, s in zip(agent.rngs, json.loads(state["rngs"])):
             rng.bit_generator.state = s
         agent.envs.load_state_dict(state["envs"])

@@ -18,16 +18,25 @@ Introduced in chapter 3, *DQN*.
 
 from __future__ import annotations
 
+import contextlib
 import math
+import warnings
 
 import numpy as np
 import torch
+import torch.nn.functional as F
 from torch import nn
 
 from .env import encode
 from .model import PortModel
 
-__all__ = ["state_features", "StackedLinear", "StackedQNetwork", "StackedAdam", "clip_grad_norm_per_member"]
+# StackedAdam makes each parameter a view of the columns of one (M, P) tensor, strided along
+# the member axis; torch warns once that such a gradient misses its layout contract (made
+# for distributed buckets), which costs nothing here
+warnings.filterwarnings("ignore", message="grad and param do not obey the gradient layout contract")
+
+__all__ = ["state_features", "StackedLinear", "StackedQNetwork", "StackedAdam", "clip_grad_norm_per_member",
+           "flush_denormals"]
 
 
 def state_features(model: PortModel, kind: str = "fourier", n_frequencies: int = 6) -> np.ndarray:
@@ -92,10 +101,11 @@ class StackedQNetwork(nn.Module):
 
     def forward(self, states: torch.Tensor) -> torch.Tensor:
         """Q-values ``(M, B, n_actions)`` of integer states ``(M, B)``."""
-        x = self.features[states]
-        for layer in self.layers[:-1]:
-            x = torch.relu(layer(x))
-        return self.layers[-1](x)
+        x = F.embedding(states, self.features)  # features[states], as one row lookup
+        *hidden, last = self.layers
+        for layer in hidden:
+            x = torch.relu_(layer(x))
+        return last(x)
 
     def all_q_values(self) -> torch.Tensor:
         """Q-values ``(M, S, n_actions)`` of every state, for every member."""
@@ -118,12 +128,38 @@ def clip_grad_norm_per_member(params, max_norm: float) -> torch.Tensor:
     return norms
 
 
+@contextlib.contextmanager
+def flush_denormals():
+    """Inside the block, float32 numbers below ``1.2e-38`` count as zero (``torch.set_flush_denormal``).
+
+    Adam's first moment shrinks by ``beta1 = 0.9`` at every step where a gradient is 0 (a
+    dead ReLU unit), and after some 800 such steps it is *denormal*, a number x86 CPUs
+    compute with 10 to 100 times slower: a tenth of the moments were, and made the whole
+    Adam step three times slower. Flushing them to 0 changes a parameter by less than
+    ``1e-30``. Torch cannot report the setting, so on leaving the block it is off again.
+    """
+    torch.set_flush_denormal(True)
+    try:
+        yield
+    finally:
+        torch.set_flush_denormal(False)
+
+
 class StackedAdam:
     """Adam (Kingma & Ba) over stacked parameters with one learning rate per member.
 
     ``lr`` is a float tensor ``(M,)``; ``lr[m]`` scales member ``m``'s update and nothing
     else, so Population Based Training can change one member's rate (or copy another's
     state) by writing a slice. Everything else is elementwise, as in ``torch.optim.Adam``.
+
+    The optimizer keeps all parameters in one ``(M, P)`` tensor, :attr:`flat` (row ``m``
+    is member ``m``'s ``P`` numbers), and their gradients in another, :attr:`flat_grad`:
+    on construction every parameter, and its ``.grad``, becomes a view of its columns, so
+    the network computes with them as before and backward accumulates into
+    :attr:`flat_grad` in place. Then an update, a ``zero_grad`` and the per-member
+    gradient clipping (:meth:`clip_grad_norm_`) are a handful of tensor operations,
+    however many layers there are. ``exp_avg`` and ``exp_avg_sq`` are lists of views
+    shaped like the parameters.
     """
 
     def __init__(self, params, lr, betas=(0.9, 0.999), eps: float = 1e-8):
@@ -132,29 +168,63 @@ class StackedAdam:
         self.lr = torch.as_tensor(lr, dtype=torch.float32).expand(members).clone()
         self.betas, self.eps = betas, eps
         self.step_count = torch.zeros(members)
-        self.exp_avg = [torch.zeros_like(p) for p in self.params]
-        self.exp_avg_sq = [torch.zeros_like(p) for p in self.params]
+        with torch.no_grad():
+            self.flat = torch.cat([p.detach().reshape(members, -1) for p in self.params], dim=1)
+        self.flat_grad = torch.zeros_like(self.flat)
+        self._exp_avg, self._exp_avg_sq = torch.zeros_like(self.flat), torch.zeros_like(self.flat)
+        self._grads = self._views(self.flat_grad)
+        for p, data, grad in zip(self.params, self._views(self.flat), self._grads):
+            p.data = data
+            p.grad = grad
+        self.exp_avg, self.exp_avg_sq = self._views(self._exp_avg), self._views(self._exp_avg_sq)
+
+    def _views(self, flat: torch.Tensor) -> list[torch.Tensor]:
+        """Views of the columns of ``flat`` shaped like each parameter."""
+        views, start = [], 0
+        for p in self.params:
+            size = p[0].numel()
+            views.append(flat[:, start:start + size].view(p.shape))
+            start += size
+        return views
+
+    def _adopt_grads(self) -> None:
+        """Copy any gradient assigned from outside (``p.grad = ...``) into :attr:`flat_grad`.
+
+        A missing gradient (``None``) counts as zero.
+        """
+        for p, g in zip(self.params, self._grads):
+            if p.grad is not g:
+                g.copy_(p.grad) if p.grad is not None else g.zero_()
+                p.grad = g
 
     def zero_grad(self) -> None:
-        """Forget the gradients of every parameter."""
-        for p in self.params:
-            p.grad = None
+        """Zero every gradient (in place: they stay views of :attr:`flat_grad`)."""
+        self.flat_grad.zero_()
+        for p, g in zip(self.params, self._grads):
+            if p.grad is not g:
+                p.grad = g
+
+    @torch.no_grad()
+    def clip_grad_norm_(self, max_norm: float) -> torch.Tensor:
+        """:func:`clip_grad_norm_per_member` of every parameter at once; returns the norms ``(M,)``."""
+        self._adopt_grads()
+        norms = torch.linalg.vector_norm(self.flat_grad, dim=1)  # each member's global L2 norm
+        self.flat_grad.mul_((max_norm / (norms + 1e-6)).clamp_(max=1.0).unsqueeze(1))
+        return norms
 
     @torch.no_grad()
     def step(self) -> None:
         """One Adam update of every member."""
+        self._adopt_grads()
         b1, b2 = self.betas
         self.step_count += 1
-        bc1 = 1 - b1 ** self.step_count
-        bc2 = 1 - b2 ** self.step_count
-        for p, m, v in zip(self.params, self.exp_avg, self.exp_avg_sq):
-            if p.grad is None:
-                continue
-            shape = (-1,) + (1,) * (p.dim() - 1)
-            m.mul_(b1).add_(p.grad, alpha=1 - b1)
-            v.mul_(b2).addcmul_(p.grad, p.grad, value=1 - b2)
-            denom = (v / bc2.view(shape)).sqrt_().add_(self.eps)
-            p.addcdiv_(m * (self.lr / bc1).view(shape), denom, value=-1.0)
+        bc1 = (1 - b1 ** self.step_count).unsqueeze(1)  # bias corrections, per member (M, 1)
+        bc2 = (1 - b2 ** self.step_count).unsqueeze(1)
+        g, m, v = self.flat_grad, self._exp_avg, self._exp_avg_sq
+        m.mul_(b1).add_(g, alpha=1 - b1)  # first moment
+        v.mul_(b2).addcmul_(g, g, value=1 - b2)  # second moment
+        denom = (v / bc2).sqrt_().add_(self.eps)
+        self.flat.addcdiv_(m * (self.lr.unsqueeze(1) / bc1), denom, value=-1.0)
 
     def state_dict(self) -> dict:
         """Tensors that restore the optimizer exactly."""
@@ -170,7 +240,7 @@ class StackedAdam:
 
     def copy_member(self, src: int, dst: int) -> None:
         """Copy member ``src``'s moments, step count and learning rate onto member ``dst``."""
-        for t in self.exp_avg + self.exp_avg_sq:
+        for t in (self._exp_avg, self._exp_avg_sq):
             t[dst] = t[src]
         self.step_count[dst] = self.step_count[src]
         self.lr[dst] = self.lr[src]

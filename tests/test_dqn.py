@@ -106,6 +106,25 @@ def test_same_seed_gives_the_identical_history():
     assert _strip_timing(h3[0]) != _strip_timing(h1[0])
 
 
+def test_a_learner_does_not_depend_on_the_learners_stacked_with_it():
+    env = small_env()
+    alone = DQN(env, TINY, seeds=[3]).run(progress=False)[0]
+    stacked = DQN(env, TINY, seeds=[7, 3, 11]).run(progress=False)[1]
+    assert _strip_timing(stacked) == _strip_timing(alone)
+
+
+def test_buffers_are_snapshots_of_each_learners_memory():
+    env = small_env()
+    agent = DQN(env, dataclasses.replace(TINY, total_steps=400), seeds=[0, 1])
+    agent.run(progress=False)
+    buffers = agent.buffers
+    assert [len(b) for b in buffers] == [400, 400]
+    np.testing.assert_array_equal(buffers[1].tree.priorities, agent.replay.tree.priorities[1])
+    before = agent.replay.rngs[1].bit_generator.state
+    buffers[1].sample(64, beta=0.5)
+    assert agent.replay.rngs[1].bit_generator.state == before  # training's generator untouched
+
+
 def test_checkpoint_round_trip_resumes_to_the_identical_history(tmp_path):
     env = small_env()
     straight = DQN(env, TINY, seeds=[0, 1]).run(progress=False)
