@@ -276,6 +276,10 @@ class DQN:
         features = state_features(model, cfg.features)
         self.online = StackedQNetwork(features, self.seeds, cfg.hidden)
         self.target = copy.deepcopy(self.online)
+        # the target net is frozen between copies (line 15): on small state spaces its values at
+        # every state are one table per copy, cheaper than evaluating it on every minibatch
+        self.tabulate_target = model.n_states <= cfg.target_update_period * cfg.batch_size
+        self._target_table, self._target_version = None, None
         lr = cfg.learning_rate if learning_rates is None else learning_rates
         self.optimizer = StackedAdam(self.online.parameters(), lr)
         potential = chart_potential if cfg.potential == "chart" else distance_potential
@@ -344,19 +348,38 @@ class DQN:
         frac = min(1.0, self.step / cfg.total_steps)
         return cfg.beta + frac * (cfg.beta_end - cfg.beta)
 
+    def target_values(self) -> torch.Tensor:
+        """``(M, S, A)`` the target network's Q-values at every state, for every learner.
+
+        The target network changes only when weights are copied into it (Algorithm 1,
+        line 15, or a PBT exploit), so its values form a fixed table between copies:
+        computed again, in one batched call over all states, only after its weights
+        changed (any in-place write bumps their version counters), and looked up per
+        minibatch in :meth:`td_targets`.
+        """
+        version = tuple(p._version for p in self.target.parameters())
+        if version != self._target_version:
+            self._target_table = self.target.all_q_values()
+            self._target_version = version
+        return self._target_table
+
     def td_targets(self, rewards, next_states, terminated) -> torch.Tensor:
         """Bootstrapped targets ``(M, B)``: DQN (eq. 3) or Double DQN (eq. 4)."""
         cfg = self.config
         with torch.no_grad():
-            evaluator = self.target if cfg.target_network else self.online
-            q_next = evaluator(next_states)
+            if not cfg.target_network:
+                q_next = self.online(next_states)  # eq. (2): bootstrap from the online net itself
+            elif self.tabulate_target:
+                q_next = self.target_values().gather(1, next_states.unsqueeze(-1).expand(-1, -1, 4))
+            else:
+                q_next = self.target(next_states)
             if cfg.double:
                 # Double DQN, eq. (4): choose a* with the online net, evaluate it with the target net
                 a_star = self.online(next_states).argmax(dim=-1, keepdim=True)
                 v_next = q_next.gather(-1, a_star).squeeze(-1)
             else:
                 v_next = q_next.max(dim=-1).values  # eq. (3): max over the target net
-            return rewards + cfg.gamma * (1.0 - terminated) * v_next
+            return torch.addcmul(rewards, cfg.gamma * (1.0 - terminated), v_next)  # r + γ (1 - done) v'
 
     @flush_denormals()  # decaying Adam moments go denormal, and slow
     def update(self) -> None:
