@@ -1,0 +1,72 @@
+"""CPU milliseconds of one :meth:`portdock.dqn.DQN.collect` and one :meth:`~portdock.dqn.DQN.update`.
+
+The book's settings (:func:`portdock.dqn.book_config`: MLP (64, 64), batch 64, 16 envs
+per learner, 2 updates per iteration), medium wind, for ``M`` learners stacked in one
+:class:`portdock.dqn.DQN`. Each learner first runs 11 000 env steps, so its replay
+memory (10 000) is full and wrapping; then ``--iters`` collects and ``--iters`` updates
+are timed by the process's CPU time (``time.process_time``, less sensitive than the
+wall clock to other programs on the cores), best of ``--repeats``::
+
+    python benchmarks/dqn_costs.py                       # Double DQN + PER, M = 1 and 5
+    python benchmarks/dqn_costs.py --plain --members 1 5 # DQN with uniform replay
+    python benchmarks/dqn_costs.py --port bundled --members 1
+
+An iteration is one collect (16 env steps per learner) and two updates. Torch runs on
+one thread. Nothing is asserted, since timings depend on the machine.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+import time
+from pathlib import Path
+
+import torch
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1]))  # run from a checkout
+import portdock  # noqa: E402
+from portdock import maps  # noqa: E402
+from portdock.dqn import DQN, book_config  # noqa: E402
+
+
+def costs(env, cfg, members: int, iters: int, repeats: int) -> tuple[float, float]:
+    """Best-of-``repeats`` CPU ms of one collect and of one update, for ``members`` learners."""
+    agent = DQN(env, cfg, seeds=list(range(members)))
+    agent.run(until=11_000, progress=False)
+    collect, update = [], []
+    for _ in range(repeats):
+        c = time.process_time()
+        for _ in range(iters):
+            agent.collect()
+        collect.append((time.process_time() - c) / iters * 1e3)
+        c = time.process_time()
+        for _ in range(iters):
+            agent.update()
+        update.append((time.process_time() - c) / iters * 1e3)
+    return min(collect), min(update)
+
+
+def main(argv=None) -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--members", type=int, nargs="+", default=[1, 5], help="learners stacked (default 1 5)")
+    parser.add_argument("--port", choices=("harbour", "bundled"), default="harbour")
+    parser.add_argument("--plain", action="store_true", help="DQN with uniform replay instead of Double DQN + PER")
+    parser.add_argument("--iters", type=int, default=300, help="calls timed per repeat (default 300)")
+    parser.add_argument("--repeats", type=int, default=5, help="timed repeats, the best is shown (default 5)")
+    args = parser.parse_args(argv)
+    torch.set_num_threads(1)
+    port_map = maps.training_harbour() if args.port == "harbour" else maps.bundled()
+    env = portdock.PortDockingEnv(port_map, wind="medium")
+    changes = {"double": False, "prioritized": False} if args.plain else {}
+    cfg = book_config(total_steps=100_000, **changes)
+    name = "DQN" if args.plain else "Double DQN + PER"
+    for m in args.members:
+        c, u = costs(env, cfg, m, args.iters, args.repeats)
+        it = c + cfg.updates_per_iteration * u
+        print(f"{name}, {args.port}, M={m}: collect {c:.3f} ms, update {u:.3f} ms, iteration {it:.3f} ms "
+              f"({it / m:.3f} ms per learner)", flush=True)
+
+
+if __name__ == "__main__":
+    main()
