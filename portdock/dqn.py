@@ -314,10 +314,9 @@ class DQN:
         with torch.no_grad():
             q = self.online(torch.from_numpy(states))
         actions = q.argmax(dim=-1).numpy()
-        for m, rng in enumerate(self.rngs):
-            explore = rng.random(states.shape[1]) < epsilon
-            actions[m, explore] = rng.integers(0, 4, size=int(explore.sum()))
-        return actions
+        # one draw per learner from its own generator: u[0] < ε explores, with action floor(4 u[1])
+        u = np.stack([rng.random((2, states.shape[1])) for rng in self.rngs], axis=1)  # (2, M, n)
+        return np.where(u[0] < epsilon, (4 * u[1]).astype(np.int64), actions)
 
     def collect(self) -> None:
         """Step every learner's ``n_envs`` episodes once and store the transitions."""

@@ -103,9 +103,9 @@ class StackedQNetwork(nn.Module):
         """Q-values ``(M, B, n_actions)`` of integer states ``(M, B)``."""
         x = F.embedding(states, self.features)  # features[states], as one row lookup
         *hidden, last = self.layers
-        for layer in hidden:
-            x = torch.relu_(layer(x))
-        return last(x)
+        for layer in hidden:  # layer.forward, without nn.Module's call overhead
+            x = torch.relu_(torch.baddbmm(layer.bias, x, layer.weight))
+        return torch.baddbmm(last.bias, x, last.weight)
 
     def all_q_values(self) -> torch.Tensor:
         """Q-values ``(M, S, n_actions)`` of every state, for every member."""
