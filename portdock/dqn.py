@@ -2,8 +2,12 @@
 
 One :class:`DQN` object trains ``M`` independent learners (one per seed, or one per
 Population Based Training member) side by side: their environments are one
-:class:`portdock.BatchedPortEnv`, their networks one :class:`StackedQNetwork`, and each
-has its own replay buffer and random streams. The algorithm is the paper's Algorithm 1:
+:class:`portdock.BatchedPortEnv`, their networks one :class:`StackedQNetwork` (with one
+:class:`StackedAdam`), their replay memories one
+:class:`portdock.stacked_replay.StackedPrioritizedReplayBuffer`, so a step of every
+learner is one batched call of each, not a loop over learners. Each learner still has its
+own weights, memory and random streams, and its history does not depend on which other
+learners are stacked with it. The algorithm is the paper's Algorithm 1:
 
 - act ε-greedily in ``n_envs`` episodes per learner and store every transition with the
   maximal priority (line 5);
