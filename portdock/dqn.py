@@ -2,8 +2,12 @@
 
 One :class:`DQN` object trains ``M`` independent learners (one per seed, or one per
 Population Based Training member) side by side: their environments are one
-:class:`portdock.BatchedPortEnv`, their networks one :class:`StackedQNetwork`, and each
-has its own replay buffer and random streams. The algorithm is the paper's Algorithm 1:
+:class:`portdock.BatchedPortEnv`, their networks one :class:`StackedQNetwork` (with one
+:class:`StackedAdam`), their replay memories one
+:class:`portdock.stacked_replay.StackedPrioritizedReplayBuffer`, so a step of every
+learner is one batched call of each, not a loop over learners. Each learner still has its
+own weights, memory and random streams, and its history does not depend on which other
+learners are stacked with it. The algorithm is the paper's Algorithm 1:
 
 - act ε-greedily in ``n_envs`` episodes per learner and store every transition with the
   maximal priority (line 5);
@@ -43,8 +47,8 @@ from tqdm.auto import tqdm
 
 from . import checkpoint as ckpt
 from .evaluation import Scorer
-from .networks import StackedAdam, StackedQNetwork, clip_grad_norm_per_member, state_features
-from .replay import PrioritizedReplayBuffer, ReplayBuffer
+from .networks import StackedAdam, StackedQNetwork, flush_denormals, state_features
+from .stacked_replay import StackedPrioritizedReplayBuffer, StackedReplayBuffer
 from .schedules import ExponentialSchedule, LinearSchedule, PaperEpsilon
 from .vector import BatchedPortEnv
 
@@ -266,12 +270,20 @@ class DQN:
         env_seeds = [int(np.random.SeedSequence([s, 0, i]).generate_state(1)[0]) for s in self.seeds for i in range(n)]
         self.states = self.envs.reset(seed=env_seeds).reshape(M, n)
         self.rngs = [np.random.default_rng([s, 1]) for s in self.seeds]
-        buffer_cls = PrioritizedReplayBuffer if cfg.prioritized else ReplayBuffer
-        kwargs = {"alpha": cfg.alpha, "eps": cfg.priority_eps} if cfg.prioritized else {}
-        self.buffers = [buffer_cls(cfg.buffer_size, rng=np.random.default_rng([s, 2]), **kwargs) for s in self.seeds]
+        # every learner's replay memory in one (row m is learner m's), each with its own generator
+        replay_rngs = [np.random.default_rng([s, 2]) for s in self.seeds]
+        if cfg.prioritized:
+            self.replay = StackedPrioritizedReplayBuffer(replay_rngs, cfg.buffer_size, alpha=cfg.alpha,
+                                                         eps=cfg.priority_eps)
+        else:
+            self.replay = StackedReplayBuffer(replay_rngs, cfg.buffer_size)
         features = state_features(model, cfg.features)
         self.online = StackedQNetwork(features, self.seeds, cfg.hidden)
         self.target = copy.deepcopy(self.online)
+        # the target net is frozen between copies (line 15): on small state spaces its values at
+        # every state are one table per copy, cheaper than evaluating it on every minibatch
+        self.tabulate_target = model.n_states <= cfg.target_update_period * cfg.batch_size
+        self._target_table, self._target_version = None, None
         lr = cfg.learning_rate if learning_rates is None else learning_rates
         self.optimizer = StackedAdam(self.online.parameters(), lr)
         potential = chart_potential if cfg.potential == "chart" else distance_potential
@@ -284,6 +296,15 @@ class DQN:
         self._loss_count = 0
         self.histories = [self._new_history() for _ in self.seeds]
 
+    @property
+    def buffers(self) -> list:
+        """Each learner's replay memory as a single :mod:`portdock.replay` buffer (copies).
+
+        Training keeps them in one :attr:`replay`; these are snapshots to inspect or sample
+        from, with copies of the generators, so using them leaves training untouched.
+        """
+        return [self.replay.member(m) for m in range(self.members)]
+
     @staticmethod
     def _new_history() -> dict:
         keys = ["charts/episodic_return", "charts/episode_step", "eval/step", "eval/updates",
@@ -295,12 +316,11 @@ class DQN:
     def act(self, states: np.ndarray, epsilon: float) -> np.ndarray:
         """ε-greedy actions ``(M, n)`` for states ``(M, n)``, one batched network call."""
         with torch.no_grad():
-            q = self.online(torch.as_tensor(states))
+            q = self.online(torch.from_numpy(states))
         actions = q.argmax(dim=-1).numpy()
-        for m, rng in enumerate(self.rngs):
-            explore = rng.random(states.shape[1]) < epsilon
-            actions[m, explore] = rng.integers(0, 4, size=int(explore.sum()))
-        return actions
+        # one draw per learner from its own generator: u[0] < ε explores, with action floor(4 u[1])
+        u = np.stack([rng.random((2, states.shape[1])) for rng in self.rngs], axis=1)  # (2, M, n)
+        return np.where(u[0] < epsilon, (4 * u[1]).astype(np.int64), actions)
 
     def collect(self) -> None:
         """Step every learner's ``n_envs`` episodes once and store the transitions."""
@@ -313,8 +333,7 @@ class DQN:
         rewards = rewards.reshape(M, n)
         # potential-based shaping, F = γ Φ(s') - Φ(s) with Φ = 0 after termination
         train_r = rewards + cfg.gamma * self.potential[final] * ~terminated - self.potential[self.states]
-        for m, buf in enumerate(self.buffers):
-            buf.add(self.states[m], actions[m], train_r[m], final[m], terminated[m])
+        self.replay.add(self.states, actions, train_r, final, terminated)  # line 5, every learner at once
         self.step += n
         ended = (info["episode_length"] > 0).reshape(M, n)
         for m in np.flatnonzero(ended.any(axis=1)):
@@ -332,42 +351,57 @@ class DQN:
         frac = min(1.0, self.step / cfg.total_steps)
         return cfg.beta + frac * (cfg.beta_end - cfg.beta)
 
+    def target_values(self) -> torch.Tensor:
+        """``(M, S, A)`` the target network's Q-values at every state, for every learner.
+
+        The target network changes only when weights are copied into it (Algorithm 1,
+        line 15, or a PBT exploit), so its values form a fixed table between copies:
+        computed again, in one batched call over all states, only after its weights
+        changed (any in-place write bumps their version counters), and looked up per
+        minibatch in :meth:`td_targets`.
+        """
+        version = tuple(p._version for p in self.target.parameters())
+        if version != self._target_version:
+            self._target_table = self.target.all_q_values()
+            self._target_version = version
+        return self._target_table
+
     def td_targets(self, rewards, next_states, terminated) -> torch.Tensor:
         """Bootstrapped targets ``(M, B)``: DQN (eq. 3) or Double DQN (eq. 4)."""
         cfg = self.config
         with torch.no_grad():
-            evaluator = self.target if cfg.target_network else self.online
-            q_next = evaluator(next_states)
+            if not cfg.target_network:
+                q_next = self.online(next_states)  # eq. (2): bootstrap from the online net itself
+            elif self.tabulate_target:
+                q_next = self.target_values().gather(1, next_states.unsqueeze(-1).expand(-1, -1, 4))
+            else:
+                q_next = self.target(next_states)
             if cfg.double:
                 # Double DQN, eq. (4): choose a* with the online net, evaluate it with the target net
                 a_star = self.online(next_states).argmax(dim=-1, keepdim=True)
                 v_next = q_next.gather(-1, a_star).squeeze(-1)
             else:
                 v_next = q_next.max(dim=-1).values  # eq. (3): max over the target net
-            return rewards + cfg.gamma * (1.0 - terminated) * v_next
+            return torch.addcmul(rewards, cfg.gamma * (1.0 - terminated), v_next)  # r + γ (1 - done) v'
 
+    @flush_denormals()  # decaying Adam moments go denormal, and slow
     def update(self) -> None:
         """One gradient step for every learner (Algorithm 1, lines 7-15)."""
         cfg = self.config
-        beta = self.beta()
-        samples = [buf.sample(cfg.batch_size, beta) for buf in self.buffers]
-        stack = lambda name, dtype: torch.as_tensor(np.stack([getattr(s, name) for s in samples]), dtype=dtype)
-        states, actions = stack("obs", torch.int64), stack("actions", torch.int64)
-        rewards, next_states = stack("rewards", torch.float32), stack("next_obs", torch.int64)
-        terminated, weights = stack("terminated", torch.float32), stack("weights", torch.float32)
-        y = self.td_targets(rewards, next_states, terminated)
-        q = self.online(states).gather(-1, actions.unsqueeze(-1)).squeeze(-1)
-        delta = y - q
+        s = self.replay.sample(cfg.batch_size, self.beta())  # lines 8-9: (M, B) arrays, row m from learner m's memory
+        actions, rewards = torch.from_numpy(s.actions), torch.from_numpy(s.rewards)
+        terminated, weights = torch.from_numpy(s.terminated).float(), torch.from_numpy(s.weights)
+        next_states = torch.from_numpy(s.next_obs)
+        y = self.td_targets(rewards, next_states, terminated)  # line 10
+        q = self.online(torch.from_numpy(s.obs)).gather(-1, actions.unsqueeze(-1)).squeeze(-1)
         # importance-weighted Huber loss, averaged per learner, summed over learners
         loss_each = F.huber_loss(q, y, reduction="none", delta=cfg.huber_delta)
         loss = (weights * loss_each).mean(dim=1)
         self.optimizer.zero_grad()
         loss.sum().backward()
-        clip_grad_norm_per_member(self.online.parameters(), cfg.max_grad_norm)
+        self.optimizer.clip_grad_norm_(cfg.max_grad_norm)  # per learner
         self.optimizer.step()
-        td = delta.detach().abs().numpy()
-        for m, (buf, s) in enumerate(zip(self.buffers, samples)):
-            buf.update_priorities(s.indices, td[m])  # Algorithm 1, line 11
+        self.replay.update_priorities(s.indices, (y - q.detach()).abs_().numpy())  # line 11: |delta|
         self.updates += 1
         self._loss_sum += loss.detach().numpy()
         self._loss_count += 1
@@ -460,7 +494,7 @@ class DQN:
             "online": self.online.state_dict(),
             "target": self.target.state_dict(),
             "optimizer": self.optimizer.state_dict(),
-            "buffers": [buf.state_dict() for buf in self.buffers],
+            "replay": self.replay.state_dict(),
             "rngs": json.dumps([r.bit_generator.state for r in self.rngs]),
             "envs": self.envs.state_dict(),
             "states": torch.as_tensor(self.states),
@@ -480,8 +514,7 @@ class DQN:
         agent.online.load_state_dict(state["online"])
         agent.target.load_state_dict(state["target"])
         agent.optimizer.load_state_dict(state["optimizer"])
-        for buf, s in zip(agent.buffers, state["buffers"]):
-            buf.load_state_dict(s)
+        agent.replay.load_state_dict(state["replay"])
         for rng, s in zip(agent.rngs, json.loads(state["rngs"])):
             rng.bit_generator.state = s
         agent.envs.load_state_dict(state["envs"])
