@@ -7,23 +7,25 @@ under medium wind. The learners:
   side by side, ``alpha = LinearSchedule(0.5, 0.05, 2e6)``, ``epsilon = 0.1``, ``Q0 = 0``;
 - ``dqn``: DQN, ``book_config(double=False, prioritized=False)``;
 - ``ddqn``: Double DQN, ``book_config(prioritized=False)``;
-- ``ddqn_per``: Double DQN with prioritized replay, ``book_config()``.
+- ``ddqn_per``: Double DQN with prioritized replay, ``book_config()``;
+- ``ddqn_per_large``: the same with :func:`portdock.dqn.large_port_config`'s changes
+  (:data:`portdock.dqn.LARGE_PORT`: a (128, 128) network, minibatches of 256, a replay
+  memory of 100 000, 4 updates per step of the 16 episodes), the smallest change to the
+  book's settings found with which Double DQN + PER gets there on this port.
 
 The DQN learners use the book's settings (:func:`portdock.dqn.book_config`) with
-``total_steps`` set to the budget (``--max-steps``) and ``eval_every`` 5 000; ``--set``
-changes any other field for all of them (``--set hidden=256,256``). A run *counts* as
-near-optimal once its greedy policy has been near-optimal (:class:`portdock.evaluation.Scorer`:
-score >= 0.98 and docking probability >= 0.99 from every start) at 3 evaluations in a
-row (:func:`portdock.dqn.first_near_optimal`); the figures are those of the third. Every
-seed is trained alone, so its seconds are its own; then all seeds of ``--stacked`` are
-trained once more stacked in one :class:`portdock.dqn.DQN` object, to show what ``M``
-seeds cost together against one::
+``total_steps`` set to the budget (``--max-steps``, default 300 000) and ``eval_every``
+2 500; ``--set`` changes any other field for all of them (``--set hidden=256,256``). A run
+*counts* as near-optimal once its greedy policy has been near-optimal
+(:class:`portdock.evaluation.Scorer`: score >= 0.98 and docking probability >= 0.99 from
+every start) at 3 evaluations in a row (:func:`portdock.dqn.first_near_optimal`); the
+figures are those of the third. Every seed is trained alone, so its seconds are its own;
+then all seeds of ``--stacked`` are trained once more stacked in one
+:class:`portdock.dqn.DQN` object, to show what ``M`` seeds cost together against one::
 
-    python benchmarks/convergence.py            # full run, about 7 minutes on 2 lightly loaded cores
+    python benchmarks/convergence.py            # full run, about 15 minutes on 2 cores
     python benchmarks/convergence.py --quick    # smoke run, under 2 minutes
-    # the fastest variant found so far (needs ~180k-290k env steps and 2 minutes a seed):
-    python benchmarks/convergence.py --learners ddqn_per --seeds 3 --stacked "" --max-steps 400000 \
-        --set hidden=128,128 --set batch_size=256 --set buffer_size=100000 --set updates_per_iteration=4
+    python benchmarks/convergence.py --learners ddqn_per_large --stacked ""   # the target row, about 6 minutes
 
 Seconds are given three ways: ``train s``, the wall clock of collecting and learning
 only (``history["eval/seconds"]``; evaluations excluded), ``wall s``, everything since
@@ -51,7 +53,7 @@ import torch
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))  # run from a checkout
 import portdock  # noqa: E402
 from portdock import maps  # noqa: E402
-from portdock.dqn import DQN, DQNConfig, book_config, first_near_optimal  # noqa: E402
+from portdock.dqn import DQN, LARGE_PORT, DQNConfig, book_config, first_near_optimal  # noqa: E402
 from portdock.evaluation import Scorer  # noqa: E402
 from portdock.qlearning import QLearningConfig, train_q_learning  # noqa: E402
 from portdock.schedules import ConstantSchedule, LinearSchedule  # noqa: E402
@@ -64,6 +66,7 @@ LEARNERS = {
     "dqn": ("DQN", {"double": False, "prioritized": False}),
     "ddqn": ("Double DQN", {"double": True, "prioritized": False}),
     "ddqn_per": ("Double DQN + PER", {"double": True, "prioritized": True}),
+    "ddqn_per_large": ("DDQN + PER, large", {"double": True, "prioritized": True, **LARGE_PORT}),
 }
 #: The issue's target for Double DQN + PER (printed, not checked).
 TARGET_SECONDS, TARGET_STEPS = 60.0, 200_000
@@ -141,7 +144,8 @@ def run_q_learning(env, scorer: Scorer, seed: int, budget: int, eval_every: int)
 
 def dqn_config(learner: str, budget: int, eval_every: int, overrides: dict) -> DQNConfig:
     """The book's settings for ``learner`` with the budget, the eval period and ``--set``."""
-    return book_config(total_steps=budget, eval_every=eval_every, **LEARNERS[learner][1], **overrides)
+    changes = {**LEARNERS[learner][1], "total_steps": budget, "eval_every": eval_every, **overrides}
+    return book_config(**changes)
 
 
 def run_dqn(env, cfg: DQNConfig, seeds: list[int]) -> tuple[list[dict], dict]:
@@ -231,7 +235,7 @@ def main(argv=None) -> None:
                         help="env-step budget of each DQN learner per seed (default 100 000; quick 10 000)")
     parser.add_argument("--q-max-steps", type=int, default=None,
                         help="env-step budget of tabular Q-learning (default 3 000 000; quick 2 000 000)")
-    parser.add_argument("--eval-every", type=int, default=5_000, help="DQN env steps between evaluations")
+    parser.add_argument("--eval-every", type=int, default=2_500, help="DQN env steps between evaluations")
     parser.add_argument("--q-eval-every", type=int, default=25_000, help="Q-learning env steps between evaluations")
     parser.add_argument("--stacked", default="ddqn_per",
                         help="learners whose seeds are also run stacked in one DQN object ('' for none)")
@@ -244,7 +248,7 @@ def main(argv=None) -> None:
         if x not in LEARNERS:
             raise SystemExit(f"unknown learner {x!r}; choose from {', '.join(LEARNERS)}")
     n_seeds = 2 if args.quick and args.seeds == 5 else args.seeds
-    budget = args.max_steps or (10_000 if args.quick else 100_000)
+    budget = args.max_steps or (10_000 if args.quick else 300_000)
     q_budget = args.q_max_steps or (2_000_000 if args.quick else 3_000_000)
     stacked = [x for x in args.stacked.split(",") if x and x in learners and x != "q"] if n_seeds > 1 else []
     stack_seeds = list(range(n_seeds))
@@ -319,12 +323,14 @@ def main(argv=None) -> None:
             b = max(runs, key=lambda r: (r["best"], r["best_mean"]))
             print(f"{LEARNERS[name][0]}: not reached within {b['end_step']:,} steps by any seed; best worst-start "
                   f"score {b['best']:.3f} {b['best_scores']} at step {b['best_step']:,}")
-    if "ddqn_per" in table:
-        runs = table["ddqn_per"]
+    for name in ("ddqn_per", "ddqn_per_large"):
+        if name not in table:
+            continue
+        runs = table[name]
         med_s = censored([r["wall_s"] if r["reached"] else None for r in runs])[0]
         med_n = censored([r["step"] if r["reached"] else None for r in runs])[0]
         verdict = "met" if med_s <= TARGET_SECONDS and med_n <= TARGET_STEPS else "NOT met"
-        print(f"target  : Double DQN + PER median <= {TARGET_SECONDS:.0f} s and <= {TARGET_STEPS:,} env steps: "
+        print(f"target  : {LEARNERS[name][0]} median <= {TARGET_SECONDS:.0f} s and <= {TARGET_STEPS:,} env steps: "
               f"{verdict} (median {fmt(med_s, 's')} s wall, {fmt(med_n, 'int')} steps)")
 
     # -- stacked vs alone --------------------------------------------------------------

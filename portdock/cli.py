@@ -22,6 +22,10 @@ import numpy as np
 __all__ = ["main", "build_parser"]
 
 
+#: Ports with more water cells than this get :func:`portdock.dqn.large_port_config` by default.
+LARGE_WATER = 1_000
+
+
 class CLIError(Exception):
     """A problem with the command line's input, reported in one line."""
 
@@ -54,6 +58,9 @@ def build_parser() -> argparse.ArgumentParser:
                         help="reward on hitting land (default -10); deep expansion needs a larger penalty, e.g. -50")
         sp.add_argument("--seed", type=int, default=0, help="training seed")
         sp.add_argument("--steps", type=int, default=None, help="training budget in env steps")
+        sp.add_argument("--preset", choices=["auto", "small", "large"], default="auto",
+                        help="learner settings: 'small' = book_config (the training harbour), 'large' = "
+                             f"large_port_config (the marina); 'auto' picks 'large' above {LARGE_WATER} water cells")
         sp.add_argument("--no-progress", action="store_true", help="hide the progress bar")
 
     plan = sub.add_parser("plan", help="train, then plan and smooth a route; write a figure and JSON")
@@ -120,9 +127,10 @@ def _warn_if_the_optimum_does_not_dock(env, scorer) -> float:
 
 
 def _config(args, env):
-    from .dqn import DQNConfig, book_config
+    from .dqn import DQNConfig, book_config, large_port_config
 
-    cfg = book_config()
+    large = args.preset == "large" or (args.preset == "auto" and env.port_map.water.sum() > LARGE_WATER)
+    cfg = large_port_config() if large else book_config()
     if getattr(args, "config", None):
         try:
             fields = json.loads(Path(args.config).read_text())

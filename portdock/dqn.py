@@ -52,8 +52,8 @@ from .stacked_replay import StackedPrioritizedReplayBuffer, StackedReplayBuffer
 from .schedules import ExponentialSchedule, LinearSchedule, PaperEpsilon
 from .vector import BatchedPortEnv
 
-__all__ = ["DQNConfig", "DQN", "train_dqn", "book_config", "first_near_optimal", "distance_potential",
-           "chart_potential"]
+__all__ = ["DQNConfig", "DQN", "train_dqn", "book_config", "large_port_config", "LARGE_PORT",
+           "first_near_optimal", "distance_potential", "chart_potential"]
 
 
 @dataclass(frozen=True)
@@ -223,6 +223,25 @@ def book_config(**changes) -> DQNConfig:
                      potential="chart", train_episode_steps=100, epsilon_fraction=0.3,
                      total_steps=40_000, eval_every=1_000)
     return dataclasses.replace(base, **changes)
+
+
+#: What :func:`large_port_config` changes in :func:`book_config`.
+LARGE_PORT = {"hidden": (128, 128), "batch_size": 256, "buffer_size": 100_000, "updates_per_iteration": 4,
+              "total_steps": 300_000, "eval_every": 2_500}
+
+
+def large_port_config(**changes) -> DQNConfig:
+    """The book's settings for a port the size of the bundled marina, with ``changes`` applied.
+
+    :func:`book_config` is sized for the 12 x 18 training harbour. On the 50 x 70 marina
+    (2 539 water cells) a (64, 64) network does not hold the docking policy, and with 2
+    updates of 64 per step of the 16 episodes Double DQN + PER does not get there within
+    300 000 steps. :data:`LARGE_PORT` is the smallest change found that does
+    (``benchmarks/convergence.py``, row ``ddqn_per_large``): a (128, 128) network,
+    minibatches of 256, a replay memory of 100 000 and 4 updates per step of the
+    episodes, for a budget of 300 000 env steps.
+    """
+    return book_config(**{**LARGE_PORT, **changes})
 
 
 def first_near_optimal(history: dict, consecutive: int = 3):

@@ -71,3 +71,19 @@ def test_plan_warns_when_even_the_optimum_does_not_dock(tmp_path, capsys):
     assert "warning" not in capsys.readouterr().err
     assert json.loads((tmp_path / "b.json").read_text())["optimal_success_probability"] >= 0.99
     assert main(argv + ["--collision", "5"]) == 2
+
+
+def test_the_preset_follows_the_size_of_the_port():
+    from portdock.cli import _config, _task, build_parser
+    from portdock.dqn import book_config, large_port_config
+
+    def config(*argv):
+        args = build_parser().parse_args(["plan", *argv])
+        return _config(args, _task(args))
+
+    assert config("--map", "training").hidden == book_config().hidden
+    big = config("--map", "bundled")
+    assert (big.hidden, big.batch_size, big.updates_per_iteration) == (
+        large_port_config().hidden, large_port_config().batch_size, large_port_config().updates_per_iteration)
+    assert config("--map", "bundled", "--preset", "small").hidden == book_config().hidden
+    assert config("--map", "training", "--preset", "large", "--steps", "500").total_steps == 500
