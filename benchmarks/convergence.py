@@ -10,8 +10,8 @@ under medium wind. The learners:
 - ``ddqn_per``: Double DQN with prioritized replay, ``book_config()``;
 - ``ddqn_per_large``: the same with :func:`portdock.dqn.large_port_config`'s changes
   (:data:`portdock.dqn.LARGE_PORT`: a (128, 128) network, minibatches of 256, a replay
-  memory of 100 000, 4 updates per step of the 16 episodes), the smallest change to the
-  book's settings found with which Double DQN + PER gets there on this port.
+  memory of 100 000, 4 updates per step of the 16 episodes), a change to the book's
+  settings found to let Double DQN + PER get there on this port.
 
 The DQN learners use the book's settings (:func:`portdock.dqn.book_config`) with
 ``total_steps`` set to the budget (``--max-steps``, default 300 000) and ``eval_every``

@@ -113,16 +113,31 @@ def _task(args):
 
 
 def _warn_if_the_optimum_does_not_dock(env, scorer) -> float:
-    """Warn on stderr when even the exact optimum fails to dock; returns its worst success."""
-    from . import planning
+    """Warn on stderr when even the exact optimum may fail to dock; returns its worst success.
 
-    best = planning.policy_statistics(env, scorer.optimal_policy)
-    worst = float(best.success.min())
-    if worst < 0.99:
-        print(f"portdock: warning: even the optimal policy docks with probability only {worst:.2f} "
-              f"from its worst start: on this task a collision ({env.model.rewards.collision:g}) or loitering "
-              "costs less than the expansion penalties on the way in. Raise the penalty "
-              "(--collision -50) or lower --expansion.", file=sys.stderr)
+    If the same task with a collision penalty of -50 docks clearly more often, the
+    penalty is the cause and the warning says so; otherwise the wind itself makes
+    docking uncertain.
+    """
+    from . import planning
+    from .env import PortDockingEnv
+    from .model import Rewards
+
+    worst = float(planning.policy_statistics(env, scorer.optimal_policy).success.min())
+    if worst >= 0.99:
+        return worst
+    rewards = env.model.rewards
+    why = "the wind makes docking uncertain on this task even for the best policy"
+    if rewards.collision > -50:
+        harsher = PortDockingEnv(env.port_map, wind=env.wind, expansion_depth=env.expansion_depth,
+                                 rewards=Rewards(rewards.goal, rewards.step, -50.0, rewards.layer_penalty))
+        policy = planning.value_iteration(harsher, 1.0)[1]
+        alt = float(planning.policy_statistics(env, policy).success.min())
+        if alt > worst + 0.05:
+            why = (f"a collision ({rewards.collision:g}) costs less than the expansion penalties on the way in; "
+                   f"with --collision -50 the optimum docks with probability {alt:.2f}")
+    print(f"portdock: warning: even the optimal policy docks with probability only {worst:.2f} from its "
+          f"worst start: {why}.", file=sys.stderr)
     return worst
 
 
@@ -156,10 +171,10 @@ def _plan(args) -> int:
     cfg = _config(args, env)
     t0 = time.perf_counter()
     agent = DQN(env, cfg, seeds=[args.seed])
+    optimal_success = _warn_if_the_optimum_does_not_dock(env, agent.scorer)  # before training, not after
     agent.run(progress=not args.no_progress)
     seconds = time.perf_counter() - t0
     policy = agent.greedy_policies()[0]
-    optimal_success = _warn_if_the_optimum_does_not_dock(env, agent.scorer)
     pm = env.port_map
     start = pm.starts[0]
     stats = planning.policy_statistics(env, policy)

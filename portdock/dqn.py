@@ -39,6 +39,7 @@ import json
 import time
 from dataclasses import dataclass
 from pathlib import Path
+from types import MappingProxyType
 
 import numpy as np
 import torch
@@ -225,21 +226,22 @@ def book_config(**changes) -> DQNConfig:
     return dataclasses.replace(base, **changes)
 
 
-#: What :func:`large_port_config` changes in :func:`book_config`.
-LARGE_PORT = {"hidden": (128, 128), "batch_size": 256, "buffer_size": 100_000, "updates_per_iteration": 4,
-              "total_steps": 300_000, "eval_every": 2_500}
+#: What :func:`large_port_config` changes in :func:`book_config` (read-only).
+LARGE_PORT = MappingProxyType({"hidden": (128, 128), "batch_size": 256, "buffer_size": 100_000,
+                               "updates_per_iteration": 4, "total_steps": 300_000, "eval_every": 2_500})
 
 
 def large_port_config(**changes) -> DQNConfig:
     """The book's settings for a port the size of the bundled marina, with ``changes`` applied.
 
     :func:`book_config` is sized for the 12 x 18 training harbour. On the 50 x 70 marina
-    (2 539 water cells) a (64, 64) network does not hold the docking policy, and with 2
-    updates of 64 per step of the 16 episodes Double DQN + PER does not get there within
-    300 000 steps. :data:`LARGE_PORT` is the smallest change found that does
-    (``benchmarks/convergence.py``, row ``ddqn_per_large``): a (128, 128) network,
-    minibatches of 256, a replay memory of 100 000 and 4 updates per step of the
-    episodes, for a budget of 300 000 env steps.
+    (2 539 water cells), in our runs, Double DQN + PER with the book's settings did not
+    become near-optimal within 100 000 steps, and with a (128, 128) network and
+    minibatches of 256 but 2 updates per step of the 16 episodes, two of three seeds did
+    not within 300 000. :data:`LARGE_PORT` is a change found to work
+    (``benchmarks/convergence.py``, row ``ddqn_per_large``; figures in the README): a
+    (128, 128) network, minibatches of 256, a replay memory of 100 000 and 4 updates per
+    step of the episodes, for a budget of 300 000 env steps.
     """
     return book_config(**{**LARGE_PORT, **changes})
 

@@ -69,10 +69,14 @@ class PBTConfig:
 def truncation_selection(evals: np.ndarray, fraction: float) -> tuple[np.ndarray, np.ndarray]:
     """``(bottom, top)``: member indices in the lowest and highest ``fraction`` of ``evals``.
 
-    Each holds ``max(1, round(fraction * n))`` members; ties are broken by index (stable).
+    Each holds ``max(1, round(fraction * n))`` members, at most ``n // 2`` so that the two
+    never overlap (no member copies itself or a member being replaced); ties are broken
+    by index (stable).
     """
     evals = np.asarray(evals, dtype=float)
-    k = max(1, int(round(fraction * len(evals))))
+    if len(evals) < 2:
+        raise ValueError(f"truncation selection needs at least 2 members, got {len(evals)}")
+    k = min(max(1, int(round(fraction * len(evals)))), len(evals) // 2)
     order = np.argsort(evals, kind="stable")
     return np.sort(order[:k]), np.sort(order[-k:])
 
@@ -95,7 +99,7 @@ class PBT:
         self.agent = DQN(env, config, seeds=seeds, learning_rates=torch.tensor(lrs, dtype=torch.float32))
         self.lineage: list[dict] = []
         self.lr_history = {"updates": [0], "lr": [lrs.astype(float).tolist()]}
-        self.eval_history = {"updates": [], "eval": []}
+        self.eval_history = {"updates": [], "eval": [], "score": []}
 
     # -- steps 3, 5, 6 ---------------------------------------------------------------
     def member_evals(self) -> np.ndarray:
@@ -123,8 +127,14 @@ class PBT:
         self.agent.optimizer.copy_member(src, dst)
 
     def exploit_and_explore(self) -> list[dict]:
-        """One truncation selection (step 5) and perturbation (step 6); returns the copies."""
+        """One truncation selection (step 5) and perturbation (step 6); returns the copies.
+
+        Before anything is copied, ``eval_history`` records the Eval values ranked and each
+        member's exact score (worse start) at that moment, so the ranking can be checked
+        against the truth (chapter 7).
+        """
         evals = self.member_evals()
+        exact = [float(self.agent.scorer(p).score.min()) for p in self.agent.greedy_policies()]
         bottom, top = truncation_selection(evals, self.pbt.truncation)
         lr = self.agent.optimizer.lr
         events = []
@@ -139,6 +149,7 @@ class PBT:
         self.lineage.extend(events)
         self.eval_history["updates"].append(self.agent.updates)
         self.eval_history["eval"].append(evals.tolist())
+        self.eval_history["score"].append(exact)
         self.lr_history["updates"].append(self.agent.updates)
         self.lr_history["lr"].append(lr.tolist())
         return events

@@ -62,10 +62,12 @@ def test_train_refuses_to_overwrite_and_resumes(tmp_path, capsys):
 
 def test_plan_warns_when_even_the_optimum_does_not_dock(tmp_path, capsys):
     # high wind blowing north on the marina, expansion depth 4: with the default collision
-    # reward (-10) the exact optimum steers into land (chapter 8); -50 makes it dock again
+    # reward (-10) the exact optimum steers into land (as chapter 8 shows for wind blowing
+    # east); -50 makes it dock again
     argv = ["plan", "--wind", "high", "--wind-direction", "N", "--steps", "600", "--no-progress"]
     main(argv + ["--json", str(tmp_path / "a.json")])
-    assert "even the optimal policy docks" in capsys.readouterr().err
+    err = capsys.readouterr().err
+    assert "even the optimal policy docks" in err and "with --collision -50 the optimum docks" in err
     assert json.loads((tmp_path / "a.json").read_text())["optimal_success_probability"] < 0.5
     main(argv + ["--collision", "-50", "--json", str(tmp_path / "b.json")])
     assert "warning" not in capsys.readouterr().err

@@ -8,7 +8,7 @@ import torch
 
 from portdock import PortDockingEnv, PortMap, planning
 from portdock.checkpoint import CheckpointError
-from portdock.dqn import DQN, DQNConfig, distance_potential, first_near_optimal
+from portdock.dqn import DQN, DQNConfig, book_config, distance_potential, first_near_optimal
 from portdock.networks import StackedAdam, StackedQNetwork, clip_grad_norm_per_member
 
 SMALL = PortMap.from_ascii(
@@ -183,3 +183,16 @@ def test_config_validation_and_json_round_trip():
         DQNConfig(gamma=1.5)
     cfg = dataclasses.replace(TINY, hidden=(16,), beta_end=1.0)
     assert DQNConfig.from_json(cfg.to_json()) == cfg
+
+
+def test_large_port_config_changes_only_what_it_says():
+    from portdock.dqn import LARGE_PORT, large_port_config
+
+    big, base = large_port_config(), book_config()
+    for field in dataclasses.fields(base):
+        want = LARGE_PORT.get(field.name, getattr(base, field.name))
+        assert getattr(big, field.name) == want, field.name
+    assert large_port_config(learning_rate=3e-4, hidden=(32,)).hidden == (32,)
+    assert large_port_config(learning_rate=3e-4).learning_rate == 3e-4
+    with pytest.raises(TypeError):
+        LARGE_PORT["hidden"] = (8,)  # read-only

@@ -12,6 +12,25 @@ from portdock.networks import StackedAdam
 from portdock.pbt import PBT, PBTConfig, replay_schedule, truncation_selection
 
 
+def test_truncation_never_lets_bottom_and_top_overlap():
+    for n in (2, 3, 5, 7):
+        bottom, top = truncation_selection(np.arange(n, dtype=float), 0.5)
+        assert not set(bottom) & set(top) and len(bottom) == len(top) == n // 2
+    with pytest.raises(ValueError, match="at least 2"):
+        truncation_selection([1.0], 0.2)
+
+
+def test_schedule_of_follows_the_lineage_backwards():
+    pop = _population()
+    pop.lr_history["lr"][0] = [1.0, 2.0, 3.0, 4.0, 5.0]  # initial rates, by member
+    ev = lambda updates, member, donor, lr: {"updates": updates, "member": member, "donor": donor, "lr": lr}
+    # member 0 copies member 1 at update 500; member 1 had copied member 2 at 300 and copies 4 at 1000
+    pop.lineage = [ev(300, 1, 2, 3.3), ev(500, 0, 1, 3.5), ev(1000, 1, 4, 5.5)]
+    assert pop.schedule_of(0) == [(0, 3.0), (300, 3.3), (500, 3.5)]  # 1's copy at 1000 is not 0's past
+    assert pop.schedule_of(1) == [(0, 5.0), (1000, 5.5)]  # after its copy, its past is 4's
+    assert pop.schedule_of(3) == [(0, 4.0)]
+
+
 def test_truncation_picks_exactly_the_bottom_and_top_20_percent():
     evals = np.array([5.0, -1.0, 9.0, 3.0, 7.0, 0.0, 8.0, 2.0, 6.0, 4.0])
     bottom, top = truncation_selection(evals, 0.2)
@@ -32,13 +51,13 @@ def test_exploit_copies_weights_optimizer_state_and_the_perturbed_rate_is_the_on
     pop = _population()
     pop.agent.run(until=800, progress=False)
     lr_before = pop.agent.optimizer.lr.clone()
+    evals = pop.member_evals()  # what the exploit step will rank by
     events = pop.exploit_and_explore()
     assert len(events) == 1  # 20 % of 5
     ev = events[0]
     b, d = ev["member"], ev["donor"]
-    assert b != d
-    evals = pop.member_evals()
-    assert ev["eval"] == min(ev["eval"], *evals) or ev["eval"] <= ev["donor_eval"]
+    assert b == int(np.argmin(evals)) and d == int(np.argmax(evals))  # bottom and top 20 % of 5: one each
+    assert ev["eval"] == evals[b] and ev["donor_eval"] == evals[d]
     for net in (pop.agent.online, pop.agent.target):
         for p in net.parameters():
             torch.testing.assert_close(p[b], p[d])
@@ -108,7 +127,14 @@ def test_exact_ranking_ranks_by_the_greedy_policies_exact_scores():
     pop.agent.run(until=800, progress=False)
     exact = PBT(pop.agent.env, pop.agent.config, dataclasses.replace(pop.pbt, ranking="exact"))
     exact.agent = pop.agent  # the same trained members, ranked the other way
-    want = [pop.agent.scorer(p).score.min() for p in pop.agent.greedy_policies()]
-    np.testing.assert_allclose(exact.member_evals(), want)
+    scores = exact.member_evals()
+    worst, best = int(np.argmin(scores)), int(np.argmax(scores))
+    assert scores[best] > scores[worst]
+    with torch.no_grad():  # give the worst member the best one's weights: it must rank level with it
+        for p in pop.agent.online.parameters():
+            p[worst] = p[best]
+    after = exact.member_evals()
+    assert after[worst] == pytest.approx(scores[best]) and np.delete(after, worst) == pytest.approx(np.delete(scores, worst))
+    assert exact.exploit_and_explore() and exact.eval_history["score"][-1] == pytest.approx(after)
     with pytest.raises(ValueError, match="ranking"):
         PBTConfig(ranking="loss")
