@@ -99,7 +99,7 @@ class PBT:
         self.agent = DQN(env, config, seeds=seeds, learning_rates=torch.tensor(lrs, dtype=torch.float32))
         self.lineage: list[dict] = []
         self.lr_history = {"updates": [0], "lr": [lrs.astype(float).tolist()]}
-        self.eval_history = {"updates": [], "eval": [], "score": []}
+        self.eval_history = {"updates": [], "eval": [], "score": [], "near_optimal": []}
 
     # -- steps 3, 5, 6 ---------------------------------------------------------------
     def member_evals(self) -> np.ndarray:
@@ -130,11 +130,11 @@ class PBT:
         """One truncation selection (step 5) and perturbation (step 6); returns the copies.
 
         Before anything is copied, ``eval_history`` records the Eval values ranked and each
-        member's exact score (worse start) at that moment, so the ranking can be checked
-        against the truth (chapter 7).
+        member's exact score (worse start) and near-optimal flag at that moment, so the
+        ranking can be checked against the truth (chapter 7).
         """
         evals = self.member_evals()
-        exact = [float(self.agent.scorer(p).score.min()) for p in self.agent.greedy_policies()]
+        truth = [self.agent.scorer(p) for p in self.agent.greedy_policies()]
         bottom, top = truncation_selection(evals, self.pbt.truncation)
         lr = self.agent.optimizer.lr
         events = []
@@ -149,7 +149,8 @@ class PBT:
         self.lineage.extend(events)
         self.eval_history["updates"].append(self.agent.updates)
         self.eval_history["eval"].append(evals.tolist())
-        self.eval_history["score"].append(exact)
+        self.eval_history["score"].append([float(t.score.min()) for t in truth])
+        self.eval_history["near_optimal"].append([bool(t.near_optimal) for t in truth])
         self.lr_history["updates"].append(self.agent.updates)
         self.lr_history["lr"].append(lr.tolist())
         return events
