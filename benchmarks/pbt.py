@@ -9,13 +9,15 @@ per member):
    the same number of env steps and gradient updates. The issue's target: the population
    at most 3x one agent's wall time on these 2 cores.
 2. **Reach.** For each of ``--seeds`` independent populations, the members' *late score*
-   (the median, over the last 5 exact evaluations, of the greedy policy's score from the
-   worse start: 1 optimal, 0 uniform-random; the median makes it robust to a greedy
-   policy flipping for one evaluation) for PBT ranked as in the paper (mean of the last
-   10 episode returns), PBT ranked by the exact score (``ranking="exact"``), and a grid
-   of fixed learning rates spaced evenly in log over PBT's initial range, with the same
-   members, steps and updates. Printed: best, median and worst member, and the share of
-   (member, evaluation) pairs in the second half of training that are near-optimal.
+   for PBT ranked as in the paper (mean of the last 10 episode returns), PBT ranked by
+   the exact score (``ranking="exact"``), and a grid of fixed learning rates spaced
+   evenly in log over PBT's initial range, with the same members, steps and updates.
+   A member is looked at at five late moments: the last four PBT rounds, *before*
+   anything is copied (``PBT.eval_history["score"]``), and the end of training; the grid
+   after the same numbers of updates. Its late score is the median of its five exact
+   scores (worse start: 1 optimal, 0 uniform-random); printed are the best, median and
+   worst member and the share of (member, moment) pairs that are near-optimal (chapter 7
+   uses the same measures).
 
 ::
 
@@ -43,18 +45,27 @@ from portdock.dqn import DQN, book_config  # noqa: E402
 from portdock.pbt import PBT, PBTConfig  # noqa: E402
 
 TARGET = 3.0  # the population's wall time over one agent's (the issue's target; not checked)
-LATE = 5      # evaluations in the late score
+ROUNDS = 4  # the late PBT rounds looked at, besides the end of training
 
 
-def late_scores(histories) -> np.ndarray:
-    """Each member's median worse-start score over its last ``LATE`` evaluations."""
-    return np.array([np.median(np.min(np.asarray(h["eval/score"][-LATE:]), axis=1)) for h in histories])
+def late_view(arm, at: list[int]) -> tuple[np.ndarray, np.ndarray]:
+    """``(scores, flags)`` ``(members, ROUNDS + 1)`` at the rounds ``at`` (before copies) and the end.
 
-
-def stable_share(histories) -> float:
-    """Share of (member, evaluation) pairs in the second half of training that are near-optimal."""
-    flags = np.array([h["eval/near_optimal"] for h in histories])
-    return float(flags[:, flags.shape[1] // 2:].mean())
+    ``arm`` is a :class:`PBT` (its records before each copy) or a :class:`DQN` (the grid:
+    its first evaluation after each of those update counts).
+    """
+    if isinstance(arm, PBT):
+        histories = arm.agent.histories
+        scores = np.array(arm.eval_history["score"][-ROUNDS:]).T
+        flags = np.array(arm.eval_history["near_optimal"][-ROUNDS:]).T
+    else:
+        histories = arm.histories
+        idx = [[int(np.searchsorted(h["eval/updates"], u)) for u in at] for h in histories]
+        scores = np.array([[min(h["eval/score"][i]) for i in ix] for h, ix in zip(histories, idx)])
+        flags = np.array([[h["eval/near_optimal"][i] for i in ix] for h, ix in zip(histories, idx)])
+    scores = np.c_[scores, [min(h["eval/score"][-1]) for h in histories]]
+    flags = np.c_[flags, [h["eval/near_optimal"][-1] for h in histories]]
+    return scores, flags
 
 
 def timed(fn):
@@ -98,21 +109,23 @@ def main(argv=None) -> None:
     for seed in range(args.seeds):
         for arm, ranking in [("PBT, paper", "returns"), ("PBT, exact", "exact")]:
             p = PBT(env, config, PBTConfig(members=args.members, interval=args.interval, seed=seed, ranking=ranking))
-            rows[arm].append(p.run(progress=False))
+            p.run(progress=False)
+            rows[arm].append(p)
         grid = DQN(env, config, seeds=[seed * 1000 + i for i in range(args.members)],
                    learning_rates=torch.tensor(rates, dtype=torch.float32))
-        rows["grid"].append(grid.run(progress=False))
-    print(f"reach: late score of the members (median of the last {LATE} exact evaluations, worse start), "
-          f"{args.members} members per arm")
-    print(f"{'arm':12s} {'population':>10s} {'best':>7s} {'median':>7s} {'worst':>7s} {'near-optimal, 2nd half':>23s}")
+        grid.run(progress=False)
+        rows["grid"].append(grid)
+    print(f"reach: late score of the members (median over {ROUNDS} late rounds, before copies, and the end; "
+          f"worse start), {args.members} members per arm")
+    print(f"{'arm':12s} {'population':>10s} {'best':>7s} {'median':>7s} {'worst':>7s} {'near-optimal, late':>19s}")
     for arm, runs in rows.items():
-        for seed, histories in enumerate(runs):
-            s = late_scores(histories)
-            print(f"{arm:12s} {seed:10d} {s.max():7.3f} {np.median(s):7.3f} {s.min():7.3f} "
-                  f"{stable_share(histories):23.0%}")
-        all_s = np.concatenate([late_scores(h) for h in runs])
+        views = [late_view(r, rows["PBT, exact"][i].eval_history["updates"][-ROUNDS:]) for i, r in enumerate(runs)]
+        for seed, (scores, flags) in enumerate(views):
+            s = np.median(scores, axis=1)
+            print(f"{arm:12s} {seed:10d} {s.max():7.3f} {np.median(s):7.3f} {s.min():7.3f} {flags.mean():19.0%}")
+        all_s = np.concatenate([np.median(v[0], axis=1) for v in views])
         print(f"{arm:12s} {'all':>10s} {all_s.max():7.3f} {np.median(all_s):7.3f} {all_s.min():7.3f} "
-              f"{np.mean([stable_share(h) for h in runs]):23.0%}")
+              f"{np.mean([v[1].mean() for v in views]):19.0%}")
     print(f"\ngrid rates: {np.array2string(rates, precision=5)}")
 
 
