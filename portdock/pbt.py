@@ -133,8 +133,9 @@ class PBT:
         member's exact score (worse start) and near-optimal flag at that moment, so the
         ranking can be checked against the truth (chapter 7).
         """
-        evals = self.member_evals()
         truth = [self.agent.scorer(p) for p in self.agent.greedy_policies()]
+        exact = np.array([t.score.min() for t in truth])
+        evals = exact if self.pbt.ranking == "exact" else self.member_evals()  # step 3
         bottom, top = truncation_selection(evals, self.pbt.truncation)
         lr = self.agent.optimizer.lr
         events = []
@@ -149,7 +150,7 @@ class PBT:
         self.lineage.extend(events)
         self.eval_history["updates"].append(self.agent.updates)
         self.eval_history["eval"].append(evals.tolist())
-        self.eval_history["score"].append([float(t.score.min()) for t in truth])
+        self.eval_history["score"].append(exact.tolist())
         self.eval_history["near_optimal"].append([bool(t.near_optimal) for t in truth])
         self.lr_history["updates"].append(self.agent.updates)
         self.lr_history["lr"].append(lr.tolist())
