@@ -121,7 +121,6 @@ def _warn_if_the_optimum_does_not_dock(env, scorer) -> float:
     """
     from . import planning
     from .env import PortDockingEnv
-    from .model import Rewards
 
     worst = float(planning.policy_statistics(env, scorer.optimal_policy).success.min())
     if worst >= 0.99:
@@ -130,7 +129,7 @@ def _warn_if_the_optimum_does_not_dock(env, scorer) -> float:
     why = "the wind makes docking uncertain on this task even for the best policy"
     if rewards.collision > -50:
         harsher = PortDockingEnv(env.port_map, wind=env.wind, expansion_depth=env.expansion_depth,
-                                 rewards=Rewards(rewards.goal, rewards.step, -50.0, rewards.layer_penalty))
+                                 rewards=dataclasses.replace(rewards, collision=-50.0))
         policy = planning.value_iteration(harsher, 1.0)[1]
         alt = float(planning.policy_statistics(env, policy).success.min())
         if alt > worst + 0.05:
