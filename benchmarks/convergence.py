@@ -68,7 +68,7 @@ LEARNERS = {
     "ddqn_per": ("Double DQN + PER", {"double": True, "prioritized": True}),
     "ddqn_per_large": ("DDQN + PER, large", {"double": True, "prioritized": True, **LARGE_PORT}),
 }
-#: The issue's target for Double DQN + PER (printed, not checked).
+#: The target set for Double DQN + PER (printed, not checked).
 TARGET_SECONDS, TARGET_STEPS = 60.0, 200_000
 
 

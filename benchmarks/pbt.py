@@ -6,7 +6,7 @@ per member):
 
 1. **Cost.** Wall and CPU seconds of a ``--members`` population (:class:`portdock.pbt.PBT`,
    all members in one batched :class:`portdock.dqn.DQN`) against one agent trained for
-   the same number of env steps and gradient updates. The issue's target: the population
+   the same number of env steps and gradient updates. The target: the population
    at most 3x one agent's wall time on these 2 cores.
 2. **Reach.** For each of ``--seeds`` independent populations, the members' *late score*
    for PBT ranked as in the paper (mean of the last 10 episode returns), PBT ranked by
@@ -44,7 +44,7 @@ from portdock import PortDockingEnv, maps  # noqa: E402
 from portdock.dqn import DQN, book_config  # noqa: E402
 from portdock.pbt import PBT, PBTConfig  # noqa: E402
 
-TARGET = 3.0  # the population's wall time over one agent's (the issue's target; not checked)
+TARGET = 3.0  # the population's wall time over one agent's (the target set; not checked)
 ROUNDS = 4  # the late PBT rounds looked at, besides the end of training
 
 

@@ -64,7 +64,7 @@ from portdock.networks import state_features  # noqa: E402
 from convergence import CONSECUTIVE, load, outcome  # noqa: E402  (this folder: the shared figures)
 
 WIND = "medium"
-TARGET_SPEEDUP = 5.0  # ours vs SB3, wall clock to near-optimal (the issue's target; not checked)
+TARGET_SPEEDUP = 5.0  # ours vs SB3, wall clock to near-optimal (the target set; not checked)
 INSTALL = """stable-baselines3 is not installed in this interpreter ({exe}). It is kept out of the
 project's .venv; install it into a throwaway venv that sees the project's packages:
 
