@@ -13,8 +13,8 @@ per member):
    the exact score (``ranking="exact"``), and a grid of fixed learning rates spaced
    evenly in log over PBT's initial range, with the same members, steps and updates.
    A member is looked at at five late moments: the last four PBT rounds, *before*
-   anything is copied (``PBT.eval_history["score"]``), and the end of training; the grid
-   after the same numbers of updates. Its late score is the median of its five exact
+   anything is copied, and the end of training; the grid after the same numbers of
+   updates (:func:`portdock.pbt.late_moments`). Its late score is the median of its five exact
    scores (worse start: 1 optimal, 0 uniform-random); printed are the best, median and
    worst member and the share of (member, moment) pairs that are near-optimal (chapter 7
    uses the same measures).
@@ -42,30 +42,10 @@ import torch
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))  # run from a checkout
 from portdock import PortDockingEnv, maps  # noqa: E402
 from portdock.dqn import DQN, book_config  # noqa: E402
-from portdock.pbt import PBT, PBTConfig  # noqa: E402
+from portdock.pbt import PBT, PBTConfig, late_moments  # noqa: E402
 
 TARGET = 3.0  # the population's wall time over one agent's (the target set; not checked)
 ROUNDS = 4  # the late PBT rounds looked at, besides the end of training
-
-
-def late_view(arm, at: list[int]) -> tuple[np.ndarray, np.ndarray]:
-    """``(scores, flags)`` ``(members, ROUNDS + 1)`` at the rounds ``at`` (before copies) and the end.
-
-    ``arm`` is a :class:`PBT` (its records before each copy) or a :class:`DQN` (the grid:
-    its first evaluation after each of those update counts).
-    """
-    if isinstance(arm, PBT):
-        histories = arm.agent.histories
-        scores = np.array(arm.eval_history["score"][-ROUNDS:]).T
-        flags = np.array(arm.eval_history["near_optimal"][-ROUNDS:]).T
-    else:
-        histories = arm.histories
-        idx = [[int(np.searchsorted(h["eval/updates"], u)) for u in at] for h in histories]
-        scores = np.array([[min(h["eval/score"][i]) for i in ix] for h, ix in zip(histories, idx)])
-        flags = np.array([[h["eval/near_optimal"][i] for i in ix] for h, ix in zip(histories, idx)])
-    scores = np.c_[scores, [min(h["eval/score"][-1]) for h in histories]]
-    flags = np.c_[flags, [h["eval/near_optimal"][-1] for h in histories]]
-    return scores, flags
 
 
 def timed(fn):
@@ -119,7 +99,7 @@ def main(argv=None) -> None:
           f"worse start), {args.members} members per arm")
     print(f"{'arm':12s} {'population':>10s} {'best':>7s} {'median':>7s} {'worst':>7s} {'near-optimal, late':>19s}")
     for arm, runs in rows.items():
-        views = [late_view(r, rows["PBT, exact"][i].eval_history["updates"][-ROUNDS:]) for i, r in enumerate(runs)]
+        views = [late_moments(r, rows["PBT, exact"][i].eval_history["updates"][-ROUNDS:]) for i, r in enumerate(runs)]
         for seed, (scores, flags) in enumerate(views):
             s = np.median(scores, axis=1)
             print(f"{arm:12s} {seed:10d} {s.max():7.3f} {np.median(s):7.3f} {s.min():7.3f} {flags.mean():19.0%}")

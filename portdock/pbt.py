@@ -29,7 +29,7 @@ import torch
 
 from .dqn import DQN, DQNConfig
 
-__all__ = ["PBTConfig", "PBT", "truncation_selection", "replay_schedule"]
+__all__ = ["PBTConfig", "PBT", "truncation_selection", "replay_schedule", "late_moments"]
 
 
 @dataclass(frozen=True)
@@ -213,3 +213,30 @@ def replay_schedule(env, config: DQNConfig, schedule, seeds=(0,), progress: bool
         return False
 
     return agent, agent.run(progress=progress, callback=follow)
+
+
+def late_moments(learners, at) -> tuple[np.ndarray, np.ndarray]:
+    """Each member's exact score (worse start) and near-optimal flag at late moments.
+
+    The moments are the update counts ``at`` (PBT rounds, e.g. the last few of
+    ``PBT.eval_history["updates"]``) and the end of training. For a :class:`PBT`,
+    the scores it recorded at those rounds *before* copying (a member just replaced
+    would otherwise be credited with its donor's weights); for a :class:`DQN` (a grid
+    without rounds), its first evaluation at or after each update count. Returns
+    ``(scores, flags)``, each ``(members, len(at) + 1)``.
+    """
+    at = [int(u) for u in at]
+    if isinstance(learners, PBT):
+        histories = learners.agent.histories
+        rounds = learners.eval_history["updates"]
+        idx = [rounds.index(u) for u in at]
+        scores = np.array([learners.eval_history["score"][i] for i in idx]).T.reshape(len(histories), len(at))
+        flags = np.array([learners.eval_history["near_optimal"][i] for i in idx]).T.reshape(len(histories), len(at))
+    else:
+        histories = learners.histories
+        idx = [[int(np.searchsorted(h["eval/updates"], u)) for u in at] for h in histories]
+        scores = np.array([[min(h["eval/score"][i]) for i in ix] for h, ix in zip(histories, idx)]).reshape(-1, len(at))
+        flags = np.array([[h["eval/near_optimal"][i] for i in ix] for h, ix in zip(histories, idx)]).reshape(-1, len(at))
+    scores = np.c_[scores, [min(h["eval/score"][-1]) for h in histories]]
+    flags = np.c_[flags, [h["eval/near_optimal"][-1] for h in histories]]
+    return scores, flags

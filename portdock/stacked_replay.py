@@ -28,11 +28,10 @@ import json
 
 import numpy as np
 
-from .replay import PrioritizedReplayBuffer, ReplayBuffer, ReplaySample, SumTree, _positive_int
+from .replay import PrioritizedReplayBuffer, ReplayBuffer, ReplaySample, SumTree, _all, _max, _min, _positive_int
 
 __all__ = ["StackedSumTree", "StackedReplayBuffer", "StackedPrioritizedReplayBuffer"]
 
-_min, _max, _all = np.minimum.reduce, np.maximum.reduce, np.logical_and.reduce
 
 
 class StackedSumTree:

@@ -138,3 +138,26 @@ def test_exact_ranking_ranks_by_the_greedy_policies_exact_scores():
     assert exact.exploit_and_explore() and exact.eval_history["score"][-1] == pytest.approx(after)
     with pytest.raises(ValueError, match="ranking"):
         PBTConfig(ranking="loss")
+
+
+def test_late_moments_take_pbt_scores_before_copies_and_grid_evaluations_after():
+    from types import SimpleNamespace
+
+    from portdock.pbt import late_moments
+
+    h = lambda scores, flags: {"eval/updates": [100, 202, 302, 402], "eval/score": scores,
+                               "eval/near_optimal": flags}
+    grid = SimpleNamespace(histories=[
+        h([[0.1, 0.2], [0.5, 0.3], [0.9, 0.8], [0.7, 1.0]], [False, False, True, False]),
+        h([[1.0, 1.0], [0.0, 1.0], [1.0, 0.99], [0.98, 0.99]], [True, False, True, True])])
+    scores, flags = late_moments(grid, [200, 300])  # first evaluations at or after: 202 and 302
+    np.testing.assert_allclose(scores, [[0.3, 0.8, 0.7], [0.0, 0.99, 0.98]])
+    np.testing.assert_array_equal(flags, [[False, True, False], [False, True, True]])
+
+    pop = _population(members=2)
+    pop.agent.histories = grid.histories  # the end of training: the last evaluation
+    pop.eval_history = {"updates": [200, 300], "eval": [[0, 0], [0, 0]], "score": [[0.4, 0.6], [0.2, 0.9]],
+                        "near_optimal": [[False, True], [False, True]]}
+    scores, flags = late_moments(pop, [300])
+    np.testing.assert_allclose(scores, [[0.2, 0.7], [0.9, 0.98]])  # recorded before the copy at 300
+    np.testing.assert_array_equal(flags, [[False, False], [True, True]])
