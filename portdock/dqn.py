@@ -43,12 +43,11 @@ from types import MappingProxyType
 
 import numpy as np
 import torch
-import torch.nn.functional as F
 from tqdm.auto import tqdm
 
 from . import checkpoint as ckpt
 from .evaluation import Scorer
-from .networks import StackedAdam, StackedQNetwork, flush_denormals, state_features
+from .networks import NumpyQNetwork, StackedAdam, StackedQNetwork, flush_denormals, state_features
 from .stacked_replay import StackedPrioritizedReplayBuffer, StackedReplayBuffer
 from .schedules import ExponentialSchedule, LinearSchedule, PaperEpsilon
 from .vector import BatchedPortEnv
@@ -307,6 +306,11 @@ class DQN:
         self._target_table, self._target_version = None, None
         lr = cfg.learning_rate if learning_rates is None else learning_rates
         self.optimizer = StackedAdam(self.online.parameters(), lr)
+        # the training loop's arithmetic in numpy, on the same memory as the torch modules
+        # (made after the optimizer, whose flat tensor now holds the online weights)
+        self.net, self.target_net = NumpyQNetwork(self.online), NumpyQNetwork(self.target)
+        self._grads = self.optimizer.numpy_grads()
+        self._rows = np.arange(M)[:, None]  # (M, 1): learner m's row in every (M, B) array
         potential = chart_potential if cfg.potential == "chart" else distance_potential
         self.potential = cfg.shaping * potential(model, cfg.gamma) if cfg.shaping else np.zeros(model.n_states)
         self.epsilon = cfg.epsilon_schedule()
@@ -336,9 +340,7 @@ class DQN:
     # -- acting ----------------------------------------------------------------------
     def act(self, states: np.ndarray, epsilon: float) -> np.ndarray:
         """ε-greedy actions ``(M, n)`` for states ``(M, n)``, one batched network call."""
-        with torch.no_grad():
-            q = self.online(torch.from_numpy(states))
-        actions = q.argmax(dim=-1).numpy()
+        actions = self.net.q_values(states).argmax(axis=-1)
         # one draw per learner from its own generator: u[0] < ε explores, with action floor(4 u[1])
         u = np.stack([rng.random((2, states.shape[1])) for rng in self.rngs], axis=1)  # (2, M, n)
         return np.where(u[0] < epsilon, (4 * u[1]).astype(np.int64), actions)
@@ -372,60 +374,75 @@ class DQN:
         frac = min(1.0, self.step / cfg.total_steps)
         return cfg.beta + frac * (cfg.beta_end - cfg.beta)
 
-    def target_values(self) -> torch.Tensor:
+    def target_values(self) -> np.ndarray:
         """``(M, S, A)`` the target network's Q-values at every state, for every learner.
 
         The target network changes only when weights are copied into it (Algorithm 1,
         line 15, or a PBT exploit), so its values form a fixed table between copies:
         computed again, in one batched call over all states, only after its weights
-        changed (any in-place write bumps their version counters), and looked up per
-        minibatch in :meth:`td_targets`.
+        changed (any in-place write by torch bumps their version counters), and looked up
+        per minibatch in :meth:`td_targets`.
         """
         version = tuple(p._version for p in self.target.parameters())
         if version != self._target_version:
-            self._target_table = self.target.all_q_values()
+            self._target_table = self.target.all_q_values().numpy()
             self._target_version = version
         return self._target_table
 
-    def td_targets(self, rewards, next_states, terminated) -> torch.Tensor:
-        """Bootstrapped targets ``(M, B)``: DQN (eq. 3) or Double DQN (eq. 4)."""
+    def td_targets(self, rewards, next_states, terminated, q_next_online=None) -> np.ndarray:
+        """Bootstrapped targets ``(M, B)``: DQN (eq. 3) or Double DQN (eq. 4).
+
+        ``rewards``, ``next_states`` and ``terminated`` are ``(M, B)`` arrays;
+        ``q_next_online`` the online net's Q-values at ``next_states`` if already computed
+        (:meth:`update` gets them in the same forward pass as the sampled states).
+        """
         cfg = self.config
-        with torch.no_grad():
-            if not cfg.target_network:
-                q_next = self.online(next_states)  # eq. (2): bootstrap from the online net itself
-            elif self.tabulate_target:
-                q_next = self.target_values().gather(1, next_states.unsqueeze(-1).expand(-1, -1, 4))
-            else:
-                q_next = self.target(next_states)
-            if cfg.double:
-                # Double DQN, eq. (4): choose a* with the online net, evaluate it with the target net
-                a_star = self.online(next_states).argmax(dim=-1, keepdim=True)
-                v_next = q_next.gather(-1, a_star).squeeze(-1)
-            else:
-                v_next = q_next.max(dim=-1).values  # eq. (3): max over the target net
-            return torch.addcmul(rewards, cfg.gamma * (1.0 - terminated), v_next)  # r + γ (1 - done) v'
+        if q_next_online is None and (cfg.double or not cfg.target_network):
+            q_next_online = self.net.q_values(next_states)
+        if not cfg.target_network:
+            q_next = q_next_online  # eq. (2): bootstrap from the online net itself
+        elif self.tabulate_target:
+            q_next = self.target_values()[self._rows, next_states]  # (M, B, A)
+        else:
+            q_next = self.target_net.q_values(next_states)
+        if cfg.double:
+            # Double DQN, eq. (4): choose a* with the online net, evaluate it with the target net
+            a_star = q_next_online.argmax(axis=-1)
+            v_next = q_next[self._rows, np.arange(a_star.shape[1]), a_star]
+        else:
+            v_next = q_next.max(axis=-1)  # eq. (3): max over the target net
+        return rewards + np.where(terminated, 0.0, cfg.gamma).astype(np.float32) * v_next  # r + γ (1 - done) v'
 
     @flush_denormals()  # decaying Adam moments go denormal, and slow
     def update(self) -> None:
-        """One gradient step for every learner (Algorithm 1, lines 7-15)."""
+        """One gradient step for every learner (Algorithm 1, lines 7-15).
+
+        The loss of learner ``m`` is its minibatch mean of ``w_j huber(δ_j)``, with
+        ``δ_j = Q(s_j, a_j) - y_j``: its gradient by ``Q(s_j, a_j)`` is
+        ``w_j clip(δ_j, ±huber_delta) / B``, and :meth:`NumpyQNetwork.backward` carries it
+        to the weights (what ``loss.backward()`` would compute; a test checks they agree).
+        """
         cfg = self.config
-        s = self.replay.sample(cfg.batch_size, self.beta())  # lines 8-9: (M, B) arrays, row m from learner m's memory
-        actions, rewards = torch.from_numpy(s.actions), torch.from_numpy(s.rewards)
-        terminated, weights = torch.from_numpy(s.terminated).float(), torch.from_numpy(s.weights)
-        next_states = torch.from_numpy(s.next_obs)
-        y = self.td_targets(rewards, next_states, terminated)  # line 10
-        q = self.online(torch.from_numpy(s.obs)).gather(-1, actions.unsqueeze(-1)).squeeze(-1)
-        # importance-weighted Huber loss, averaged per learner, summed over learners
-        loss_each = F.huber_loss(q, y, reduction="none", delta=cfg.huber_delta)
-        loss = (weights * loss_each).mean(dim=1)
-        self.optimizer.zero_grad()
-        loss.sum().backward()
+        B, delta = cfg.batch_size, cfg.huber_delta
+        s = self.replay.sample(B, self.beta())  # lines 8-9: (M, B) arrays, row m from learner m's memory
+        # one forward pass of the online net through the sampled states and their successors
+        outputs = self.net.forward(np.concatenate([s.obs, s.next_obs], axis=1))
+        q_all = outputs[-1]
+        batch = np.arange(B)
+        q = q_all[self._rows, batch, s.actions]  # Q(s_j, a_j), (M, B)
+        y = self.td_targets(s.rewards, s.next_obs, s.terminated, q_all[:, B:])  # line 10
+        td = q - y
+        grad_q = np.zeros((self.members, B, q_all.shape[-1]), dtype=np.float32)
+        grad_q[self._rows, batch, s.actions] = s.weights * np.clip(td, -delta, delta) / B  # importance-weighted
+        self.net.backward(outputs, grad_q, self._grads)  # lines 12-13
         self.optimizer.clip_grad_norm_(cfg.max_grad_norm)  # per learner
-        self.optimizer.step()
-        self.replay.update_priorities(s.indices, (y - q.detach()).abs_().numpy())  # line 11: |delta|
-        self.updates += 1
-        self._loss_sum += loss.detach().numpy()
+        self.optimizer.step()  # line 14
+        abs_td = np.abs(td)
+        self.replay.update_priorities(s.indices, abs_td)  # line 11: |delta|
+        huber = np.where(abs_td <= delta, 0.5 * td * td, delta * (abs_td - 0.5 * delta))
+        self._loss_sum += (s.weights * huber).mean(axis=1)
         self._loss_count += 1
+        self.updates += 1
         if cfg.target_network and self.updates % cfg.target_update_period == 0:
             self.target.load_state_dict(self.online.state_dict())  # line 15
 

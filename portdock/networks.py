@@ -13,6 +13,12 @@ The input of a state is a fixed feature vector looked up from a table
 resolve single cells of the grid, and the 5 x 5 window of obstacles and penalties around
 it.
 
+Training computes in numpy on the same memory: :class:`NumpyQNetwork` is the stacked MLP's
+forward pass and its backward pass written out (checked against torch's autograd by the
+tests), and :class:`StackedAdam` steps in numpy. At these sizes a torch call costs more
+than its arithmetic, and the update of a learner took a third of the time this way
+(``benchmarks/dqn_costs.py``).
+
 Introduced in chapter 3, *DQN*.
 """
 
@@ -35,8 +41,8 @@ from .model import PortModel
 # for distributed buckets), which costs nothing here
 warnings.filterwarnings("ignore", message="grad and param do not obey the gradient layout contract")
 
-__all__ = ["state_features", "StackedLinear", "StackedQNetwork", "StackedAdam", "clip_grad_norm_per_member",
-           "flush_denormals"]
+__all__ = ["state_features", "StackedLinear", "StackedQNetwork", "NumpyQNetwork", "StackedAdam",
+           "clip_grad_norm_per_member", "flush_denormals"]
 
 
 def state_features(model: PortModel, kind: str = "fourier", n_frequencies: int = 6) -> np.ndarray:
@@ -114,6 +120,69 @@ class StackedQNetwork(nn.Module):
             return self(states)
 
 
+class NumpyQNetwork:
+    """A :class:`StackedQNetwork` evaluated, and differentiated, by hand in numpy.
+
+    Holds numpy views of the network's weights and biases (``Tensor.numpy()`` copies
+    nothing), so it always computes with the network's current parameters, and whatever
+    writes them (Adam, a target copy, a PBT exploit) is seen at once. The training loop
+    of :class:`portdock.dqn.DQN` runs on it: its minibatches are a few hundred rows
+    through layers of 64 to 256 units, where each torch call (and autograd's bookkeeping
+    around it) costs more than its arithmetic. :meth:`forward` is the same computation as
+    :meth:`StackedQNetwork.forward`, :meth:`backward` the chain rule through it written
+    out; tests check both against torch and its autograd.
+    """
+
+    def __init__(self, net: StackedQNetwork):
+        self.features = net.features.numpy()
+        self.weights = [layer.weight.detach().numpy() for layer in net.layers]  # (M, in, out) views
+        self.biases = [layer.bias.detach().numpy() for layer in net.layers]  # (M, 1, out) views
+
+    def forward(self, states: np.ndarray) -> list[np.ndarray]:
+        """Every layer's output for integer states ``(M, B)``: ``[x, h_1, ..., q]``.
+
+        ``x = features[states]`` is the input, ``h_k = relu(h_{k-1} W_k + b_k)`` the hidden
+        layers and the last entry the Q-values ``(M, B, n_actions)``; :meth:`backward`
+        needs them all.
+        """
+        x = self.features[states]
+        outputs = [x]
+        last = len(self.weights) - 1
+        for k, (w, b) in enumerate(zip(self.weights, self.biases)):
+            x = np.matmul(x, w)  # one batched product for all M members
+            x += b
+            if k < last:
+                np.maximum(x, 0.0, out=x)  # ReLU
+            outputs.append(x)
+        return outputs
+
+    def q_values(self, states: np.ndarray) -> np.ndarray:
+        """Q-values ``(M, B, n_actions)`` of integer states ``(M, B)``."""
+        return self.forward(states)[-1]
+
+    def backward(self, outputs: list[np.ndarray], grad_q: np.ndarray, grads: list[np.ndarray]) -> None:
+        """Write the gradient of ``sum(grad_q * q)`` by every parameter into ``grads``.
+
+        ``outputs`` is :meth:`forward`'s list, ``grad_q`` the loss's gradient by the
+        Q-values of its first ``B = grad_q.shape[1]`` rows (later rows, such as the
+        successor states of a TD target, take no part), and ``grads`` arrays shaped like
+        the parameters, in :meth:`StackedQNetwork.parameters` order ``[W_1, b_1, W_2,
+        ...]`` (:meth:`StackedAdam.numpy_grads`). Going down from the output, with
+        ``d`` the gradient by layer ``k``'s pre-activation:
+        ``dL/dW_k = h_{k-1}^T d``, ``dL/db_k = sum_rows d`` and the layer below gets
+        ``d W_k^T``, times ``relu'``, which is 1 where ``h_{k-1} > 0`` and 0 elsewhere.
+        """
+        rows = grad_q.shape[1]
+        d = grad_q
+        for k in range(len(self.weights) - 1, -1, -1):
+            h = outputs[k][:, :rows]  # this layer's input
+            np.matmul(h.transpose(0, 2, 1), d, out=grads[2 * k])  # dL/dW_k
+            np.sum(d, axis=1, keepdims=True, out=grads[2 * k + 1])  # dL/db_k
+            if k:
+                d = np.matmul(d, self.weights[k].transpose(0, 2, 1))
+                d *= h > 0  # through the ReLU
+
+
 def clip_grad_norm_per_member(params, max_norm: float) -> torch.Tensor:
     """Scale each member's gradient so that its global L2 norm is at most ``max_norm``.
 
@@ -157,9 +226,15 @@ class StackedAdam:
     on construction every parameter, and its ``.grad``, becomes a view of its columns, so
     the network computes with them as before and backward accumulates into
     :attr:`flat_grad` in place. Then an update, a ``zero_grad`` and the per-member
-    gradient clipping (:meth:`clip_grad_norm_`) are a handful of tensor operations,
+    gradient clipping (:meth:`clip_grad_norm_`) are a handful of array operations,
     however many layers there are. ``exp_avg`` and ``exp_avg_sq`` are lists of views
     shaped like the parameters.
+
+    :meth:`step` and :meth:`clip_grad_norm_` compute in numpy on views of the same
+    memory (``Tensor.numpy()`` copies nothing): on arrays of a few thousand numbers an
+    elementwise torch call costs 3 to 10 microseconds and the numpy call a third of that
+    (``benchmarks/dqn_costs.py``). The arithmetic is ``torch.optim.Adam``'s; a test
+    checks the two agree.
     """
 
     def __init__(self, params, lr, betas=(0.9, 0.999), eps: float = 1e-8):
@@ -204,27 +279,38 @@ class StackedAdam:
             if p.grad is not g:
                 p.grad = g
 
-    @torch.no_grad()
+    def numpy_grads(self) -> list[np.ndarray]:
+        """Numpy views of every parameter's gradient, in parameter order (columns of :attr:`flat_grad`).
+
+        A hand-written backward pass (:meth:`NumpyQNetwork.backward`) writes into these.
+        """
+        return [g.numpy() for g in self._grads]
+
     def clip_grad_norm_(self, max_norm: float) -> torch.Tensor:
         """:func:`clip_grad_norm_per_member` of every parameter at once; returns the norms ``(M,)``."""
         self._adopt_grads()
-        norms = torch.linalg.vector_norm(self.flat_grad, dim=1)  # each member's global L2 norm
-        self.flat_grad.mul_((max_norm / (norms + 1e-6)).clamp_(max=1.0).unsqueeze(1))
-        return norms
+        g = self.flat_grad.numpy()  # the same memory, in numpy (see the class docstring)
+        norms = np.sqrt(np.einsum("mp,mp->m", g, g))  # each member's global L2 norm
+        g *= np.minimum(max_norm / (norms + 1e-6), 1.0)[:, None]
+        return torch.from_numpy(norms)
 
-    @torch.no_grad()
     def step(self) -> None:
         """One Adam update of every member."""
         self._adopt_grads()
         b1, b2 = self.betas
-        self.step_count += 1
-        bc1 = (1 - b1 ** self.step_count).unsqueeze(1)  # bias corrections, per member (M, 1)
-        bc2 = (1 - b2 ** self.step_count).unsqueeze(1)
-        g, m, v = self.flat_grad, self._exp_avg, self._exp_avg_sq
-        m.mul_(b1).add_(g, alpha=1 - b1)  # first moment
-        v.mul_(b2).addcmul_(g, g, value=1 - b2)  # second moment
-        denom = (v / bc2).sqrt_().add_(self.eps)
-        self.flat.addcdiv_(m * (self.lr.unsqueeze(1) / bc1), denom, value=-1.0)
+        g, m, v = self.flat_grad.numpy(), self._exp_avg.numpy(), self._exp_avg_sq.numpy()
+        t = self.step_count.numpy()
+        t += 1
+        bc1 = (1 - b1 ** t)[:, None]  # bias corrections, per member (M, 1)
+        bc2 = (1 - b2 ** t)[:, None]
+        m *= b1
+        m += (1 - b1) * g  # first moment
+        v *= b2
+        v += (1 - b2) * g * g  # second moment
+        denom = np.sqrt(v / bc2)
+        denom += self.eps
+        theta = self.flat.numpy()
+        theta -= (self.lr.numpy()[:, None] / bc1) * m / denom
 
     def state_dict(self) -> dict:
         """Tensors that restore the optimizer exactly."""
