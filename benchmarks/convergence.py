@@ -54,12 +54,12 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1]))  # run from a check
 import portdock  # noqa: E402
 from portdock import maps  # noqa: E402
 from portdock.dqn import DQN, LARGE_PORT, DQNConfig, book_config, first_near_optimal  # noqa: E402
-from portdock.evaluation import Scorer  # noqa: E402
+from portdock.evaluation import CONSECUTIVE, Scorer  # noqa: E402  (3 evaluations in a row)
 from portdock.qlearning import QLearningConfig, train_q_learning  # noqa: E402
 from portdock.schedules import ConstantSchedule, LinearSchedule  # noqa: E402
 
 WIND = "medium"
-CONSECUTIVE = 3  # evaluations in a row that make a run count as near-optimal
+
 #: The learners: name -> (label, changes to book_config, or None for tabular Q-learning)
 LEARNERS = {
     "q": ("tabular Q-learning", None),
@@ -78,23 +78,21 @@ def load() -> str:
 
 
 class TimedScorer:
-    """A :class:`Scorer` that notes the clock at every call and can count runs of hits.
+    """A :class:`Scorer` that notes the clock and the verdict at every call.
 
     ``marks[i]`` is ``(wall, cpu, eval_wall, eval_cpu)`` at the end of call ``i``: seconds
-    since :meth:`start` and the part of them spent in this scorer. With ``consecutive``,
-    a result says ``near_optimal`` only once the policy has been near-optimal that many
-    calls in a row, so ``train_q_learning(..., stop_when_near_optimal=True)`` stops where
-    :func:`first_near_optimal` would count the run; the true flags are kept in ``hits``.
+    since :meth:`start` and the part of them spent in this scorer; ``hits[i]`` says
+    whether the policy was near-optimal.
     """
 
-    def __init__(self, scorer: Scorer, consecutive: int | None = None):
-        self.scorer, self.consecutive = scorer, consecutive
+    def __init__(self, scorer: Scorer):
+        self.scorer = scorer
         self.start()
 
     def start(self) -> None:
         self.w0, self.c0 = time.perf_counter(), time.process_time()
         self.eval_wall = self.eval_cpu = 0.0
-        self.marks, self.hits, self._run = [], [], 0
+        self.marks, self.hits = [], []
 
     def __call__(self, policy):
         w, c = time.perf_counter(), time.process_time()
@@ -104,10 +102,7 @@ class TimedScorer:
         self.eval_cpu += c1 - c
         self.marks.append((w1 - self.w0, c1 - self.c0, self.eval_wall, self.eval_cpu))
         self.hits.append(result.near_optimal)
-        self._run = self._run + 1 if result.near_optimal else 0
-        if self.consecutive is None:
-            return result
-        return result._replace(near_optimal=self._run >= self.consecutive)
+        return result
 
 
 def outcome(steps, updates, scores, hits, marks, train_seconds, end_step) -> dict:
@@ -134,7 +129,7 @@ def run_q_learning(env, scorer: Scorer, seed: int, budget: int, eval_every: int)
     cfg = QLearningConfig(n_envs=128, total_steps=budget, alpha=LinearSchedule(0.5, 0.05, 2e6),
                           epsilon=ConstantSchedule(0.1), q_init=0.0, eval_every=eval_every,
                           stop_when_near_optimal=True)
-    timed = TimedScorer(scorer, consecutive=CONSECUTIVE)
+    timed = TimedScorer(scorer)  # stop_when_near_optimal stops where the run counts (3 in a row)
     _, h = train_q_learning(env, cfg, seed=seed, progress=False, scorer=timed)
     steps = h["eval/step"].tolist()
     updates = [s // cfg.n_envs for s in steps]  # one batched table update per step of the 128 episodes

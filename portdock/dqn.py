@@ -7,7 +7,10 @@ Population Based Training member) side by side: their environments are one
 :class:`portdock.stacked_replay.StackedPrioritizedReplayBuffer`, so a step of every
 learner is one batched call of each, not a loop over learners. Each learner still has its
 own weights, memory and random streams, and its history does not depend on which other
-learners are stacked with it. The algorithm is the paper's Algorithm 1:
+learners are stacked with it. Acting and learning compute in numpy on the networks' own
+memory (:class:`portdock.networks.NumpyQNetwork`: the forward pass and the backward pass
+written out, checked against torch's autograd by the tests). The algorithm is the
+paper's Algorithm 1:
 
 - act ε-greedily in ``n_envs`` episodes per learner and store every transition with the
   maximal priority (line 5);
@@ -46,7 +49,7 @@ import torch
 from tqdm.auto import tqdm
 
 from . import checkpoint as ckpt
-from .evaluation import Scorer
+from .evaluation import Scorer, first_near_optimal  # first_near_optimal: re-exported
 from .networks import NumpyQNetwork, StackedAdam, StackedQNetwork, flush_denormals, state_features
 from .stacked_replay import StackedPrioritizedReplayBuffer, StackedReplayBuffer
 from .schedules import ExponentialSchedule, LinearSchedule, PaperEpsilon
@@ -227,7 +230,8 @@ def book_config(**changes) -> DQNConfig:
 
 #: What :func:`large_port_config` changes in :func:`book_config` (read-only).
 LARGE_PORT = MappingProxyType({"hidden": (128, 128), "batch_size": 256, "buffer_size": 100_000,
-                               "updates_per_iteration": 4, "total_steps": 300_000, "eval_every": 2_500})
+                               "updates_per_iteration": 4, "epsilon_fraction": 0.05, "total_steps": 300_000,
+                               "eval_every": 2_500})
 
 
 def large_port_config(**changes) -> DQNConfig:
@@ -240,27 +244,15 @@ def large_port_config(**changes) -> DQNConfig:
     not within 300 000. :data:`LARGE_PORT` is a change found to work
     (``benchmarks/convergence.py``, row ``ddqn_per_large``; figures in the README): a
     (128, 128) network, minibatches of 256, a replay memory of 100 000 and 4 updates per
-    step of the episodes, for a budget of 300 000 env steps.
+    step of the episodes, for a budget of 300 000 env steps, with ε falling from 1 to
+    0.05 over the first 5 % of it (15 000 steps) instead of 30 %. Exploring starts
+    already spread the data over the port; a likely reason is that the sooner ε is
+    small, the sooner the data are the greedy policy's own voyages. ε changes no optimal
+    policy. Five seeds
+    each, 5 % against 30 %: 5 of 5 near-optimal (median 150 000 steps) against 4 of 5
+    (median 257 504); 2 % and 10 %, (96, 96) units or 3 updates per step did worse.
     """
     return book_config(**{**LARGE_PORT, **changes})
-
-
-def first_near_optimal(history: dict, consecutive: int = 3):
-    """The evaluation at which a run *counts* as near-optimal, or ``None``.
-
-    Greedy policies flip in and out of near-optimal, so a run counts only once it has been
-    near-optimal for ``consecutive`` evaluations in a row; the returned dict describes the
-    last of them: ``{"step", "updates", "seconds", "index"}`` (``None`` where the history
-    does not record updates or seconds, as tabular Q-learning's).
-    """
-    run = 0
-    for i, ok in enumerate(history["eval/near_optimal"]):
-        run = run + 1 if ok else 0
-        if run >= consecutive:
-            return {"step": history["eval/step"][i], "index": i,
-                    "updates": history["eval/updates"][i] if "eval/updates" in history else None,
-                    "seconds": history["eval/seconds"][i] if "eval/seconds" in history else None}
-    return None
 
 
 class DQN:
@@ -309,6 +301,7 @@ class DQN:
         # the training loop's arithmetic in numpy, on the same memory as the torch modules
         # (made after the optimizer, whose flat tensor now holds the online weights)
         self.net, self.target_net = NumpyQNetwork(self.online), NumpyQNetwork(self.target)
+        self._target_params = list(self.target.parameters())  # copies write into these in place
         self._grads = self.optimizer.numpy_grads()
         self._rows = np.arange(M)[:, None]  # (M, 1): learner m's row in every (M, B) array
         potential = chart_potential if cfg.potential == "chart" else distance_potential
@@ -383,7 +376,7 @@ class DQN:
         changed (any in-place write by torch bumps their version counters), and looked up
         per minibatch in :meth:`td_targets`.
         """
-        version = tuple(p._version for p in self.target.parameters())
+        version = tuple(p._version for p in self._target_params)
         if version != self._target_version:
             self._target_table = self.target.all_q_values().numpy()
             self._target_version = version

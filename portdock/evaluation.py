@@ -23,12 +23,15 @@ import numpy as np
 
 from . import planning
 
-__all__ = ["Scorer", "Score", "greedy_policy", "NEAR_OPTIMAL_SCORE", "NEAR_OPTIMAL_SUCCESS"]
+__all__ = ["Scorer", "Score", "greedy_policy", "first_near_optimal", "NEAR_OPTIMAL_SCORE", "NEAR_OPTIMAL_SUCCESS",
+           "CONSECUTIVE"]
 
 #: Score from every start above which a policy counts as near-optimal.
 NEAR_OPTIMAL_SCORE = 0.98
 #: Docking probability from every start above which a policy counts as near-optimal.
 NEAR_OPTIMAL_SUCCESS = 0.99
+#: Evaluations in a row a greedy policy must be near-optimal for a run to *count* as near-optimal.
+CONSECUTIVE = 3
 
 
 class Score(NamedTuple):
@@ -76,3 +79,21 @@ class Scorer:
 
     def __repr__(self) -> str:
         return f"Scorer(G_star={np.round(self.g_star, 3)}, G_rand={np.round(self.g_rand, 3)})"
+
+
+def first_near_optimal(history: dict, consecutive: int = CONSECUTIVE):
+    """The evaluation at which a run *counts* as near-optimal, or ``None``.
+
+    Greedy policies flip in and out of near-optimal, so a run counts only once it has been
+    near-optimal for ``consecutive`` evaluations in a row; the returned dict describes the
+    last of them: ``{"step", "updates", "seconds", "index"}`` (``None`` where the history
+    does not record updates or seconds, as tabular Q-learning's).
+    """
+    run = 0
+    for i, ok in enumerate(history["eval/near_optimal"]):
+        run = run + 1 if ok else 0
+        if run >= consecutive:
+            return {"step": history["eval/step"][i], "index": i,
+                    "updates": history["eval/updates"][i] if "eval/updates" in history else None,
+                    "seconds": history["eval/seconds"][i] if "eval/seconds" in history else None}
+    return None

@@ -43,7 +43,7 @@ import numpy as np
 from tqdm.auto import tqdm
 
 from .env import DEFAULT_MAX_EPISODE_STEPS
-from .evaluation import Scorer, greedy_policy
+from .evaluation import CONSECUTIVE, Scorer, first_near_optimal, greedy_policy
 from .planning import _model
 from .schedules import ConstantSchedule, LinearSchedule
 from .vector import BatchedPortEnv
@@ -91,7 +91,8 @@ class QLearningConfig:
     eval_every: int = 50_000
     """env steps between two exact evaluations of the greedy policy"""
     stop_when_near_optimal: bool = False
-    """end training at the first evaluation that finds the greedy policy near-optimal"""
+    """end training once the greedy policy counts as near-optimal: near-optimal at
+    :data:`portdock.evaluation.CONSECUTIVE` (3) evaluations in a row"""
     max_episode_steps: int = DEFAULT_MAX_EPISODE_STEPS
     """the time limit of a training episode (its end is a truncation, not a terminal)"""
 
@@ -161,11 +162,9 @@ def train_q_learning(env, config: QLearningConfig = QLearningConfig(), seed: int
         epsilon = LinearSchedule(1.0, 0.05, cfg.exploration_fraction * cfg.total_steps)
     rng = np.random.default_rng(seed)
     n = cfg.n_envs
-    venv = BatchedPortEnv(model, n, max_episode_steps=cfg.max_episode_steps)
+    pool = exploring_start_states(model) if cfg.exploring_starts else None  # None: the map's starts
+    venv = BatchedPortEnv(model, n, max_episode_steps=cfg.max_episode_steps, start_states=pool)
     states = venv.reset(seed=[int(x) for x in rng.integers(2**32, size=n)])
-    pool = exploring_start_states(model) if cfg.exploring_starts else None
-    if pool is not None:  # override the map's starts; BatchedPortEnv steps from .states
-        states = venv.states = pool[rng.integers(len(pool), size=n)]
 
     q = np.full((model.n_states, 4), float(cfg.q_init))
     hist = {k: [] for k in ("charts/episodic_return", "charts/episode_step", "eval/step",
@@ -176,8 +175,11 @@ def train_q_learning(env, config: QLearningConfig = QLearningConfig(), seed: int
     n_iters = -(-cfg.total_steps // n)
     bar = tqdm(total=n_iters * n, disable=not progress, desc="Q-learning", unit="step")
 
+    run = [0]  # near-optimal evaluations in a row
+
     def evaluate():
         result = scorer(greedy_policy(q))
+        run[0] = run[0] + 1 if result.near_optimal else 0
         hist["eval/step"].append(step)
         hist["eval/score"].append(result.score)
         hist["eval/success"].append(result.success)
@@ -185,7 +187,7 @@ def train_q_learning(env, config: QLearningConfig = QLearningConfig(), seed: int
         hist["charts/epsilon"].append(epsilon(step))
         hist["charts/SPS"].append(step / max(time.perf_counter() - start_time, 1e-9))
         bar.set_postfix(score=np.round(result.score, 3).tolist(), refresh=False)
-        return result.near_optimal
+        return run[0] >= CONSECUTIVE
 
     for _ in range(n_iters):
         if step >= next_eval:
@@ -211,9 +213,6 @@ def train_q_learning(env, config: QLearningConfig = QLearningConfig(), seed: int
             rows = np.flatnonzero(done)
             hist["charts/episodic_return"].extend(info["episode_return"][rows].tolist())
             hist["charts/episode_step"].extend([step] * len(rows))
-            if pool is not None:
-                states_next[rows] = pool[rng.integers(len(pool), size=len(rows))]
-                venv.states = states_next
         states = states_next
         bar.update(n)
     if hist["eval/step"][-1] != step:  # the final table, unless just evaluated
@@ -223,7 +222,11 @@ def train_q_learning(env, config: QLearningConfig = QLearningConfig(), seed: int
     return q, history
 
 
-def steps_to_near_optimal(history) -> int | None:
-    """The first ``eval/step`` at which the greedy policy was near-optimal, else ``None``."""
-    hits = np.flatnonzero(history["eval/near_optimal"])
-    return int(history["eval/step"][hits[0]]) if hits.size else None
+def steps_to_near_optimal(history, consecutive: int = CONSECUTIVE) -> int | None:
+    """The ``eval/step`` at which the run counts as near-optimal, else ``None``.
+
+    As :func:`portdock.evaluation.first_near_optimal`: the last of the first
+    ``consecutive`` near-optimal evaluations in a row.
+    """
+    hit = first_near_optimal(history, consecutive)
+    return None if hit is None else int(hit["step"])

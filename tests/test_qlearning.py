@@ -137,7 +137,8 @@ def test_windy_generated_port_reaches_near_optimal_in_a_short_run():
     q, hist = train_q_learning(env, cfg, seed=0, progress=False, scorer=scorer)
     step = steps_to_near_optimal(hist)
     assert step is not None and step < 600_000
-    assert hist["eval/step"][-1] == step  # stopped at the first near-optimal evaluation
+    assert hist["eval/step"][-1] == step  # stopped where the run counts: 3 near-optimal evaluations in a row
+    assert hist["eval/near_optimal"][-3:].all()
     result = scorer(greedy_policy(q))
     assert result.near_optimal
     assert np.all(result.score >= 0.98) and np.all(result.success >= 0.99)
