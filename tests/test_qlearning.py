@@ -227,3 +227,11 @@ def test_paper_discount_never_docks_on_the_bundled_port():
     np.testing.assert_allclose(values[env.model.start_states()], -1.0, atol=1e-6)
     assert np.all(scorer(policy).success == 0.0)
     assert scorer(planning.value_iteration(env, 0.99)[1]).near_optimal
+
+
+def test_steps_to_near_optimal_counts_three_evaluations_in_a_row():
+    history = {"eval/step": np.arange(7) * 100,
+               "eval/near_optimal": np.array([False, True, True, False, True, True, True])}
+    assert steps_to_near_optimal(history) == 600  # the third of the first three in a row
+    assert steps_to_near_optimal(history, consecutive=2) == 200
+    assert steps_to_near_optimal({**history, "eval/near_optimal": history["eval/near_optimal"] & False}) is None
