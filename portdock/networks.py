@@ -230,11 +230,11 @@ class StackedAdam:
     however many layers there are. ``exp_avg`` and ``exp_avg_sq`` are lists of views
     shaped like the parameters.
 
-    :meth:`step` and :meth:`clip_grad_norm_` compute in numpy on views of the same
-    memory (``Tensor.numpy()`` copies nothing): on arrays of a few thousand numbers an
-    elementwise torch call costs 3 to 10 microseconds and the numpy call a third of that
-    (``benchmarks/dqn_costs.py``). The arithmetic is ``torch.optim.Adam``'s; a test
-    checks the two agree.
+    :meth:`step` runs torch's fused Adam kernel on each member's row;
+    :meth:`clip_grad_norm_` computes in numpy on a view of the same memory
+    (``Tensor.numpy()`` copies nothing), since on arrays of a few thousand numbers an
+    elementwise torch call costs 3 to 10 microseconds and the numpy call a third of that.
+    A test checks the step against ``torch.optim.Adam``.
     """
 
     def __init__(self, params, lr, betas=(0.9, 0.999), eps: float = 1e-8):
@@ -252,6 +252,9 @@ class StackedAdam:
             p.data = data
             p.grad = grad
         self.exp_avg, self.exp_avg_sq = self._views(self._exp_avg), self._views(self._exp_avg_sq)
+        # each member's row of the parameters, gradients, moments and step count, for step()
+        self._rows = [list(t.unbind(0)) for t in (self.flat, self.flat_grad, self._exp_avg, self._exp_avg_sq)]
+        self._rows.append([self.step_count[m:m + 1] for m in range(members)])
 
     def _views(self, flat: torch.Tensor) -> list[torch.Tensor]:
         """Views of the columns of ``flat`` shaped like each parameter."""
@@ -295,22 +298,24 @@ class StackedAdam:
         return torch.from_numpy(norms)
 
     def step(self) -> None:
-        """One Adam update of every member."""
+        """One Adam update of every member.
+
+        Runs torch's fused Adam kernel (the one ``torch.optim.Adam(fused=True)`` calls):
+        one pass over each member's row of :attr:`flat`, its gradient and moments, instead
+        of a dozen elementwise passes. Members that share a learning rate share a call.
+        """
         self._adopt_grads()
+        self.step_count += 1  # the kernel reads the step counts; torch.optim increments them first
+        by_rate: dict[float, list[int]] = {}
+        for m, lr in enumerate(self.lr.tolist()):
+            by_rate.setdefault(lr, []).append(m)
         b1, b2 = self.betas
-        g, m, v = self.flat_grad.numpy(), self._exp_avg.numpy(), self._exp_avg_sq.numpy()
-        t = self.step_count.numpy()
-        t += 1
-        bc1 = (1 - b1 ** t)[:, None]  # bias corrections, per member (M, 1)
-        bc2 = (1 - b2 ** t)[:, None]
-        m *= b1
-        m += (1 - b1) * g  # first moment
-        v *= b2
-        v += (1 - b2) * g * g  # second moment
-        denom = np.sqrt(v / bc2)
-        denom += self.eps
-        theta = self.flat.numpy()
-        theta -= (self.lr.numpy()[:, None] / bc1) * m / denom
+        rows = self._rows
+        for lr, members in by_rate.items():
+            torch._fused_adam_([rows[0][m] for m in members], [rows[1][m] for m in members],
+                               [rows[2][m] for m in members], [rows[3][m] for m in members], [],
+                               [rows[4][m] for m in members], lr=lr, beta1=b1, beta2=b2, weight_decay=0.0,
+                               eps=self.eps, amsgrad=False, maximize=False)
 
     def state_dict(self) -> dict:
         """Tensors that restore the optimizer exactly."""
