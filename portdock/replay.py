@@ -253,6 +253,10 @@ class SumTree:
                             self._tree[1])
         if not _min(values, initial=0.0) >= 0:
             raise ValueError("cannot search for NaN")
+        return self._find(values)
+
+    def _find(self, values: np.ndarray) -> np.ndarray:
+        """:meth:`find` without the checks: float64 ``values`` in ``[0, total]``, modified in place."""
         # cross the top levels at once: a prefix sum over the nodes of level `_top`
         # (searching all but its last bound keeps pos in range when value == total)
         level = self._level[self._top]
@@ -328,8 +332,8 @@ class PrioritizedReplayBuffer(ReplayBuffer):
             raise ValueError(f"PrioritizedReplayBuffer.sample needs beta >= 0, got {beta!r}")
         total = self.tree.total()
         segment = total / batch_size
-        values = (np.arange(batch_size) + self.rng.random(batch_size)) * segment
-        indices = self.tree.find(values)
+        values = (np.arange(batch_size) + self.rng.random(batch_size)) * segment  # in [0, total)
+        indices = self.tree._find(np.minimum(values, total))  # (rounding could pass total)
         probs = self.tree[indices] / total  # P(i), eq. (5)
         weights = (self._size * probs) ** -beta  # w_i = (N P(i))^-beta
         weights /= _max(weights)  # normalised by their maximum (Algorithm 1, line 9)
