@@ -256,7 +256,7 @@ class SumTree:
         return self._find(values)
 
     def _find(self, values: np.ndarray) -> np.ndarray:
-        """:meth:`find` without the checks: float64 ``values`` in ``[0, total]``, modified in place."""
+        """:meth:`find` without the checks, for a float64 array of ``values`` in ``[0, total]``."""
         # cross the top levels at once: a prefix sum over the nodes of level `_top`
         # (searching all but its last bound keeps pos in range when value == total)
         level = self._level[self._top]
