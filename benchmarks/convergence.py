@@ -10,8 +10,9 @@ under medium wind. The learners:
 - ``ddqn_per``: Double DQN with prioritized replay, ``book_config()``;
 - ``ddqn_per_large``: the same with :func:`portdock.dqn.large_port_config`'s changes
   (:data:`portdock.dqn.LARGE_PORT`: a (128, 128) network, minibatches of 256, a replay
-  memory of 100 000, 4 updates per step of the 16 episodes), a change to the book's
-  settings found to let Double DQN + PER get there on this port.
+  memory of 100 000, 4 updates per step of the 16 episodes, ε falling over the first 5 %
+  of the budget), a change to the book's settings found to let Double DQN + PER get
+  there on this port.
 
 The DQN learners use the book's settings (:func:`portdock.dqn.book_config`) with
 ``total_steps`` set to the budget (``--max-steps``, default 300 000) and ``eval_every``
@@ -25,7 +26,7 @@ then all seeds of ``--stacked`` are trained once more stacked in one
 
     python benchmarks/convergence.py            # full run, about 15 minutes on 2 cores
     python benchmarks/convergence.py --quick    # smoke run, under 2 minutes
-    python benchmarks/convergence.py --learners ddqn_per_large --stacked ""   # the target row, about 6 minutes
+    python benchmarks/convergence.py --learners ddqn_per_large --stacked ""   # the target row, about 5 minutes
 
 Seconds are given three ways: ``train s``, the wall clock of collecting and learning
 only (``history["eval/seconds"]``; evaluations excluded), ``wall s``, everything since
