@@ -248,12 +248,11 @@ def large_port_config(**changes) -> DQNConfig:
     0.05 over the first 5 % of it (15 000 steps) instead of 30 %. Exploring starts
     already spread the data over the port; a likely reason is that the sooner ε is
     small, the sooner the data are the greedy policy's own voyages. ε changes no optimal
-    policy. In a sweep
-    of five seeds per setting (run before the Adam step moved to torch's fused kernel,
-    which rounds differently), 5 % brought 5 of 5 seeds to near-optimal (median 150 000
-    steps) and 30 % 4 of 5 (median 257 504); 2 %, 10 %, (96, 96) units and 3 updates per
-    step did worse. With this package as it is, 10 of 10 seeds get there, in a median of
-    155 008 env steps (the README gives the benchmark).
+    policy. In a sweep of five seeds per setting (run before the Adam step moved to
+    torch's fused kernel, which rounds differently), 5 % brought 5 of 5 seeds to
+    near-optimal (median 150 000 steps) and 30 % 4 of 5 (median 257 504); 2 %, 10 %,
+    (96, 96) units and 3 updates per step did worse. With this package as it is, 10 of
+    10 seeds get there, in a median of 155 008 env steps (the README gives the benchmark).
     """
     return book_config(**{**LARGE_PORT, **changes})
 

@@ -15,9 +15,9 @@ it.
 
 Training computes in numpy on the same memory: :class:`NumpyQNetwork` is the stacked MLP's
 forward pass and its backward pass written out (checked against torch's autograd by the
-tests), and :class:`StackedAdam` steps in numpy. At these sizes a torch call costs more
-than its arithmetic, and the update of a learner took a third of the time this way
-(``benchmarks/dqn_costs.py``).
+tests), and :class:`StackedAdam` steps with torch's fused Adam kernel. At these sizes a
+torch call, with autograd's bookkeeping, costs more than its arithmetic; the update of one
+learner takes a third of the time it took through autograd (``benchmarks/dqn_costs.py``).
 
 Introduced in chapter 3, *DQN*.
 """
