@@ -1,6 +1,5 @@
 """The hand-written numpy forward / backward pass and Adam, against torch and its autograd."""
 
-import dataclasses
 
 import numpy as np
 import torch
@@ -104,3 +103,19 @@ def test_dqn_update_without_target_network_or_double_matches_too():
         ref.optimizer.step()
         np.testing.assert_allclose(hand.optimizer.flat.numpy(), ref.optimizer.flat.numpy(), rtol=1e-5, atol=1e-6,
                                    err_msg=str(changes))
+
+
+def test_td_targets_from_the_target_network_match_its_table():
+    """On large ports the target net is evaluated per minibatch instead of tabulated: same targets."""
+    env = PortDockingEnv(maps.training_harbour(), wind="medium")
+    for double in (True, False):
+        agent = DQN(env, book_config(total_steps=2_000, learning_starts=500, n_envs=4, hidden=(16,), double=double),
+                    seeds=[0, 3])
+        agent.run(until=1_000, progress=False)  # the online and target nets now differ
+        s = agent.replay.sample(32, agent.beta())
+        assert agent.tabulate_target
+        tabulated = agent.td_targets(s.rewards, s.next_obs, s.terminated)
+        agent.tabulate_target = False
+        evaluated = agent.td_targets(s.rewards, s.next_obs, s.terminated)
+        np.testing.assert_allclose(evaluated, tabulated, rtol=1e-5, atol=1e-6)
+        assert not np.allclose(agent.target_net.q_values(s.next_obs), agent.net.q_values(s.next_obs))
