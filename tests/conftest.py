@@ -57,3 +57,28 @@ def make_env(port_map, **kwargs) -> PortDockingEnv:
     kwargs.setdefault("wind", "none")
     kwargs.setdefault("expansion_depth", 0)
     return PortDockingEnv(port_map, **kwargs)
+
+
+def reload_and_compare(a, fresh, add_one, rounds: int = 3):
+    """Save replay memory ``a``, load it into ``fresh`` and check the two continue alike.
+
+    ``rounds`` times both sample 8 (beta 0.5), update the drawn priorities and store one
+    more transition (``add_one(buffer)``); every sample must be identical. Returns the
+    reloaded memory.
+    """
+    import io
+
+    import torch
+
+    f = io.BytesIO()
+    torch.save(a.state_dict(), f)
+    f.seek(0)
+    fresh.load_state_dict(torch.load(f, weights_only=True))
+    for _ in range(rounds):
+        sa, sb = a.sample(8, 0.5), fresh.sample(8, 0.5)
+        for x, y in zip(sa, sb):
+            np.testing.assert_array_equal(x, y)
+        a.update_priorities(sa.indices, sa.rewards)
+        fresh.update_priorities(sb.indices, sb.rewards)
+        add_one(a), add_one(fresh)
+    return fresh

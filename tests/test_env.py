@@ -9,7 +9,7 @@ from gymnasium.utils.env_checker import check_env
 from scipy import stats
 
 import portdock
-from conftest import SMALL_PORT, make_env
+from conftest import make_env
 from portdock import PortDockingEnv, PortMap
 from portdock.wind import DRIFT, WindField
 

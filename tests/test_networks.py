@@ -1,6 +1,5 @@
 """The hand-written numpy forward / backward pass and Adam, against torch and its autograd."""
 
-
 import numpy as np
 import torch
 import torch.nn.functional as F

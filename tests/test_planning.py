@@ -6,7 +6,7 @@ import pytest
 
 import portdock
 from conftest import SMALL_PORT, bfs_distances, make_env
-from portdock import NoWaterRouteError, PortDockingEnv, PortMap, PortMapError, maps, planning
+from portdock import NoWaterRouteError, PortDockingEnv, PortMap, PortMapError, maps
 from portdock.planning import (
     astar,
     cost_map,

@@ -13,6 +13,8 @@ from scipy.stats import chisquare
 
 from portdock.replay import PrioritizedReplayBuffer, ReplayBuffer, ReplaySample, SumTree
 
+from conftest import reload_and_compare
+
 CAPACITIES = [1, 2, 3, 7, 300, 10_000]  # 10 000 walks below the top levels
 
 
@@ -316,24 +318,11 @@ def test_partly_filled_uniform_buffer_draws_only_stored_slots():
 
 @pytest.mark.parametrize("cls", [ReplayBuffer, PrioritizedReplayBuffer])
 def test_state_dict_round_trip_continues_exactly(cls):
-    torch = pytest.importorskip("torch")
-    import io
-
+    pytest.importorskip("torch")
     a = cls(16, rng=np.random.default_rng(8))
     add_ids(a, np.arange(21))  # wrapped
     a.update_priorities(np.arange(16), np.linspace(-2, 3, 16))
-    f = io.BytesIO()
-    torch.save(a.state_dict(), f)
-    f.seek(0)
-    b = cls(16, rng=np.random.default_rng(123))
-    b.load_state_dict(torch.load(f, weights_only=True))
-    for _ in range(3):
-        sa, sb = a.sample(8, 0.5), b.sample(8, 0.5)
-        for x, y in zip(sa, sb):
-            np.testing.assert_array_equal(x, y)
-        a.update_priorities(sa.indices, sa.rewards)
-        b.update_priorities(sb.indices, sb.rewards)
-        add_ids(a, [99]), add_ids(b, [99])
+    b = reload_and_compare(a, cls(16, rng=np.random.default_rng(123)), lambda buf: add_ids(buf, [99]))
     if cls is PrioritizedReplayBuffer:
         np.testing.assert_array_equal(a.tree._tree, b.tree._tree)
         assert a.max_priority == b.max_priority

@@ -9,14 +9,14 @@ weights formula) are checked on the stack directly too.
 
 from __future__ import annotations
 
-import io
-
 import numpy as np
 import pytest
 from scipy.stats import chisquare
 
 from portdock.replay import PrioritizedReplayBuffer, ReplayBuffer, SumTree
 from portdock.stacked_replay import StackedPrioritizedReplayBuffer, StackedReplayBuffer, StackedSumTree
+
+from conftest import reload_and_compare
 
 CAPACITIES = [1, 3, 7, 300, 10_000]
 
@@ -145,22 +145,12 @@ def test_new_transitions_take_their_own_members_max_priority():
 
 @pytest.mark.parametrize("cls", [StackedReplayBuffer, StackedPrioritizedReplayBuffer])
 def test_state_dict_round_trip_continues_exactly(cls):
-    torch = pytest.importorskip("torch")
+    pytest.importorskip("torch")
     a = cls([np.random.default_rng(m) for m in range(3)], 16)
     a.add(*transitions(np.arange(63).reshape(3, 21)))  # wrapped
     a.update_priorities(np.broadcast_to(np.arange(16), (3, 16)), np.linspace(-2, 3, 48).reshape(3, 16))
-    f = io.BytesIO()
-    torch.save(a.state_dict(), f)
-    f.seek(0)
-    b = cls([np.random.default_rng(100 + m) for m in range(3)], 16)
-    b.load_state_dict(torch.load(f, weights_only=True))
-    for _ in range(3):
-        sa, sb = a.sample(8, 0.5), b.sample(8, 0.5)
-        for x, y in zip(sa, sb):
-            np.testing.assert_array_equal(x, y)
-        a.update_priorities(sa.indices, sa.rewards)
-        b.update_priorities(sb.indices, sb.rewards)
-        a.add(*transitions(np.full((3, 1), 99))), b.add(*transitions(np.full((3, 1), 99)))
+    b = reload_and_compare(a, cls([np.random.default_rng(100 + m) for m in range(3)], 16),
+                           lambda buf: buf.add(*transitions(np.full((3, 1), 99))))
     if cls is StackedPrioritizedReplayBuffer:
         np.testing.assert_array_equal(a.tree._tree, b.tree._tree)
         np.testing.assert_array_equal(a.max_priority, b.max_priority)
