@@ -21,9 +21,9 @@ Both learn the same task the same way (the book's settings, :func:`portdock.dqn.
 
 SB3's DQN is plain DQN (uniform replay, eq. (3) target), so the like-for-like row is ours
 with ``double=False, prioritized=False``; ours with Double DQN + PER (the book's default)
-is shown too, and finally ours with all seeds stacked in one :class:`portdock.dqn.DQN`
-(one batched network call per step for every seed), against SB3 training the same seeds
-one after another. Seconds are ``train s`` (collecting and learning; evaluations excluded),
+is shown too, and finally each of the two with all seeds stacked in one
+:class:`portdock.dqn.DQN` (one batched network call per step for every seed; it stops
+once every seed counts), against SB3 training the same seeds one after another. Seconds are ``train s`` (collecting and learning; evaluations excluded),
 ``wall s`` (evaluations included) and ``CPU s`` (the process's CPU time, less sensitive to
 other programs on the cores). Torch runs on ``--threads`` threads for both (default 1).
 
@@ -330,19 +330,20 @@ def main(argv=None) -> None:
               f"{cell(runs, 'wall_s', 's'):>17}  {cell(runs, 'cpu_s', 's'):>17}  {loads[0]}-{loads[-1]}")
 
     sb, ours = table["SB3 DQN"], table["ours DQN"]
-    stacked = None
     if len(seeds) > 1 and not args.no_stacked:
-        stacked = run_ours_stacked(args.port, cfg, seeds)
-        M = len(seeds)
-        print(f"\nours DQN, seeds {seeds} stacked in one DQN object (stops once all count): "
-              f"{stacked['reached']}/{M} count, at steps {stacked['member_steps']}; {stacked['steps']:,} steps per seed, "
-              f"train {stacked['train_s']:.1f} s, wall {stacked['wall_s']:.1f} s, CPU {stacked['cpu_s']:.1f} s in all  "
-              f"[load {stacked['load']}]")
-        if stacked["reached"] == M and all(r["reached"] for r in sb):
-            for key, what in (("wall_s", "wall"), ("cpu_s", "CPU")):
-                total = sum(r[key] for r in sb)
-                print(f"  {M} seeds to near-optimal, {what}: SB3 DQN one after another {total:.1f} s, ours stacked "
-                      f"{stacked[key]:.1f} s: {total / stacked[key]:.1f}x")
+        stacked_runs = [("ours DQN", cfg)] + ([] if args.no_per else [("ours Double DQN + PER", per)])
+        for name, run_cfg in stacked_runs:
+            stacked = run_ours_stacked(args.port, run_cfg, seeds)
+            M = len(seeds)
+            print(f"\n{name}, seeds {seeds} stacked in one DQN object (stops once all count): "
+                  f"{stacked['reached']}/{M} count, at steps {stacked['member_steps']}; {stacked['steps']:,} steps per "
+                  f"seed, train {stacked['train_s']:.1f} s, wall {stacked['wall_s']:.1f} s, CPU {stacked['cpu_s']:.1f} s "
+                  f"in all  [load {stacked['load']}]")
+            if stacked["reached"] == M and all(r["reached"] for r in sb):
+                for key, what in (("wall_s", "wall"), ("cpu_s", "CPU")):
+                    total = sum(r[key] for r in sb)
+                    print(f"  {M} seeds to near-optimal, {what}: SB3 DQN one after another {total:.1f} s, {name} "
+                          f"stacked {stacked[key]:.1f} s: {total / stacked[key]:.1f}x")
     rate, cpu_rate = sb3_env_rate(args.port, cfg)
     print(f"\nSB3's {cfg.n_envs} training envs alone (our PortDockingEnv + shaping wrapper + TimeLimit in a "
           f"DummyVecEnv), random actions: {rate:,.0f} env steps/s ({cpu_rate:,.0f} per CPU s)  [load {load()}]")
