@@ -21,7 +21,7 @@ import torch
 
 from .model import PortModel
 
-__all__ = ["CheckpointError", "save", "load", "task_fingerprint", "atomic_write_text"]
+__all__ = ["CheckpointError", "save", "load", "task_fingerprint", "atomic_write", "atomic_write_text"]
 
 
 class CheckpointError(ValueError):
@@ -36,7 +36,18 @@ def task_fingerprint(model: PortModel) -> str:
     return h.hexdigest()[:16]
 
 
-def _atomic(path: Path, write) -> Path:
+def _umask() -> int:
+    mask = os.umask(0)
+    os.umask(mask)
+    return mask
+
+
+def _atomic(path: Path, write, check=None) -> Path:
+    """Write ``path`` through a temporary file in its folder, then rename it into place.
+
+    ``check(tmp)``, if given, runs on the complete temporary file before the rename (and
+    may raise); on any failure the temporary file is removed and ``path`` is untouched.
+    """
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
     fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
@@ -45,11 +56,23 @@ def _atomic(path: Path, write) -> Path:
             write(f)
             f.flush()
             os.fsync(f.fileno())
+        os.chmod(tmp, 0o666 & ~_umask())  # mkstemp makes it private; give it a normal file's mode
+        if check is not None:
+            check(tmp)
         os.replace(tmp, path)
     except BaseException:
         Path(tmp).unlink(missing_ok=True)
         raise
     return path
+
+
+def atomic_write(path, write) -> Path:
+    """Write a file atomically: ``write(f)`` fills a binary file object (a figure, say).
+
+    The bytes go to a temporary file next to ``path``, which is renamed into place only
+    once complete; if ``write`` raises, ``path`` keeps its old content (or stays absent).
+    """
+    return _atomic(Path(path), write)
 
 
 def atomic_write_text(path, text: str) -> Path:
@@ -58,8 +81,27 @@ def atomic_write_text(path, text: str) -> Path:
 
 
 def save(state: dict, path) -> Path:
-    """Write ``state`` to ``path`` atomically with ``torch.save``."""
-    return _atomic(Path(path), lambda f: torch.save(state, f))
+    """Write ``state`` to ``path`` atomically with ``torch.save``.
+
+    The written file is read back with ``weights_only=True`` before it replaces ``path``,
+    so a state that :func:`load` would refuse (a numpy array, an arbitrary object) raises
+    a :class:`CheckpointError` here and the last good checkpoint stays in place.
+    """
+    def check(tmp):
+        try:
+            torch.load(tmp, map_location="cpu", weights_only=True)
+        except Exception as err:
+            raise CheckpointError(
+                f"cannot save this state to {path}: it would not load back safely ({_first_line(err)}); "
+                "store tensors, numbers, strings, lists and dicts only") from None
+
+    return _atomic(Path(path), lambda f: torch.save(state, f), check)
+
+
+def _first_line(err: BaseException) -> str:
+    """``TypeName: first line of the message`` (at most 200 characters of it)."""
+    lines = str(err).strip().splitlines()
+    return f"{type(err).__name__}: {lines[0][:200]}" if lines else type(err).__name__
 
 
 def load(path, kind: str, task: str | None = None) -> dict:
@@ -71,7 +113,7 @@ def load(path, kind: str, task: str | None = None) -> dict:
         state = torch.load(path, map_location="cpu", weights_only=True)
     except Exception as err:  # a truncated, corrupt or foreign file
         raise CheckpointError(
-            f"{path} is not a readable checkpoint ({type(err).__name__}: {str(err).splitlines()[0][:200]}); "
+            f"{path} is not a readable checkpoint ({_first_line(err)}); "
             "it may be truncated or corrupt — use an earlier checkpoint or train afresh"
         ) from None
     if not isinstance(state, dict) or state.get("kind") != kind:

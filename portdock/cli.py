@@ -38,6 +38,16 @@ def _cell(text: str) -> tuple[int, int]:
     return r, c
 
 
+def _positive_int(text: str) -> int:
+    try:
+        value = int(text)
+    except ValueError:
+        value = 0
+    if value < 1:
+        raise argparse.ArgumentTypeError(f"expected a positive whole number of env steps, got {text!r}")
+    return value
+
+
 def build_parser() -> argparse.ArgumentParser:
     """The argument parser of ``python -m portdock``."""
     p = argparse.ArgumentParser(prog="python -m portdock", description=__doc__.split("\n\n")[0])
@@ -57,7 +67,7 @@ def build_parser() -> argparse.ArgumentParser:
         sp.add_argument("--collision", type=float, default=None,
                         help="reward on hitting land (default -10); deep expansion needs a larger penalty, e.g. -50")
         sp.add_argument("--seed", type=int, default=0, help="training seed")
-        sp.add_argument("--steps", type=int, default=None, help="training budget in env steps")
+        sp.add_argument("--steps", type=_positive_int, default=None, help="training budget in env steps")
         sp.add_argument("--preset", choices=["auto", "small", "large"], default="auto",
                         help="learner settings: 'small' = book_config (the training harbour), 'large' = "
                              f"large_port_config (the marina); 'auto' picks 'large' above {LARGE_WATER} water cells")
@@ -74,7 +84,7 @@ def build_parser() -> argparse.ArgumentParser:
     train.add_argument("--config", type=Path, help="JSON file of DQNConfig fields")
     train.add_argument("--checkpoint-dir", type=Path, required=True, help="folder for agent.pt")
     train.add_argument("--resume", action="store_true", help="continue from the folder's checkpoint")
-    train.add_argument("--checkpoint-every", type=int, default=10_000, help="env steps between checkpoints")
+    train.add_argument("--checkpoint-every", type=_positive_int, default=10_000, help="env steps between checkpoints")
     return p
 
 
@@ -150,22 +160,36 @@ def _config(args, env):
             fields = json.loads(Path(args.config).read_text())
         except (OSError, json.JSONDecodeError) as err:
             raise CLIError(f"cannot read config {args.config}: {err}") from None
+        if not isinstance(fields, dict):
+            raise CLIError(f"config {args.config} must hold one JSON object of DQNConfig fields, "
+                           f"got a {type(fields).__name__}")
         known = {f.name for f in dataclasses.fields(DQNConfig)}
         unknown = sorted(set(fields) - known)
         if unknown:
             raise CLIError(f"unknown config fields {unknown}; known: {sorted(known)}")
-        if "hidden" in fields:
-            fields["hidden"] = tuple(fields["hidden"])
-        cfg = dataclasses.replace(cfg, **fields)
-    steps = args.steps or max(cfg.total_steps, 40 * env.model.port_map.water.sum())
+        cfg = dataclasses.replace(cfg, **fields)  # DQNConfig checks every value (ValueError)
+    steps = args.steps if args.steps is not None else max(cfg.total_steps, 40 * env.model.port_map.water.sum())
     return dataclasses.replace(cfg, total_steps=int(steps))
+
+
+def _check_figure_suffix(path) -> None:
+    """Refuse an ``--out`` file whose suffix matplotlib cannot write (before any training)."""
+    if path is None:
+        return
+    from matplotlib.figure import Figure
+
+    formats = Figure().canvas.get_supported_filetypes()
+    if path.suffix[1:].lower() not in formats:
+        raise CLIError(f"--out {path}: give a figure file ending in one of "
+                       f"{', '.join('.' + f for f in sorted(formats))} (for example route.png)")
 
 
 def _plan(args) -> int:
     from . import planning, plotting, routes
-    from .checkpoint import atomic_write_text
+    from .checkpoint import atomic_write, atomic_write_text
     from .dqn import DQN
 
+    _check_figure_suffix(args.out)  # before training, not after
     env = _task(args)
     cfg = _config(args, env)
     t0 = time.perf_counter()
@@ -215,10 +239,9 @@ def _plan(args) -> int:
             lines.append(route.points)
             labels.append("smoothed route")
         plotting.plot_paths(lines, labels, ax=ax)
-        args.out.parent.mkdir(parents=True, exist_ok=True)
-        tmp = args.out.with_name(args.out.stem + ".tmp" + args.out.suffix)
-        fig.savefig(tmp, dpi=110, bbox_inches="tight")
-        tmp.replace(args.out)
+        atomic_write(args.out, lambda f: fig.savefig(f, format=args.out.suffix[1:].lower(), dpi=110,
+                                                     bbox_inches="tight"))
+        plt.close(fig)
     print(f"{'docked' if success else 'did not dock'}: policy return {summary['policy_return']:.2f} "
           f"(optimum {summary['optimal_return']:.2f}), {summary['env_steps']} env steps, {seconds:.1f} s")
     return 0 if success else 1
@@ -231,7 +254,7 @@ def _train(args) -> int:
     path = args.checkpoint_dir / "agent.pt"
     if args.resume:
         agent = DQN.load(path, env)
-        until = args.steps or agent.config.total_steps
+        until = args.steps if args.steps is not None else agent.config.total_steps
     else:
         if path.exists():
             raise CLIError(f"{path} exists; pass --resume to continue it or choose another --checkpoint-dir")

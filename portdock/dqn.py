@@ -81,7 +81,7 @@ class DQNConfig:
     learning_rate: float = 1e-4
     """Adam learning rate (Table II: initial learning rate 1e-4)"""
     epsilon_start: float = 1.0
-    """initial exploration rate (Table II: 1)"""
+    """initial exploration rate (Table II: 1), where every schedule starts"""
     alpha: float = 0.5
     """priority exponent α of eq. (5) (Table II: 0.5)"""
     beta: float = 0.5
@@ -141,17 +141,55 @@ class DQNConfig:
     """env steps per learner between exact evaluations of the greedy policy"""
 
     def __post_init__(self):
+        if isinstance(self.hidden, list):  # accept a list (JSON, a --config file), store a tuple
+            object.__setattr__(self, "hidden", tuple(self.hidden))
         if self.potential not in ("distance", "chart"):
             raise ValueError(f"potential must be 'distance' or 'chart', got {self.potential!r}")
         if self.epsilon not in ("linear", "exponential", "paper"):
             raise ValueError(f"epsilon must be 'linear', 'exponential' or 'paper', got {self.epsilon!r}")
-        if self.epsilon in ("paper", "exponential") and self.epsilon_end <= 0:
-            raise ValueError(f"the {self.epsilon} schedule never reaches 0: give epsilon_end > 0")
-        for name in ("batch_size", "buffer_size", "total_steps", "n_envs", "eval_every", "target_update_period"):
-            if getattr(self, name) < 1:
-                raise ValueError(f"{name} must be at least 1, got {getattr(self, name)}")
-        if not 0.0 <= self.gamma <= 1.0:
-            raise ValueError(f"gamma must be in [0, 1], got {self.gamma}")
+        if self.features not in ("fourier", "local", "coords", "onehot"):
+            raise ValueError(f"features must be 'fourier', 'local', 'coords' or 'onehot', got {self.features!r}")
+        for name in ("double", "prioritized", "target_network", "exploring_starts"):
+            if not isinstance(getattr(self, name), bool):
+                raise ValueError(f"{name} must be True or False, got {getattr(self, name)!r}")
+        for name in ("batch_size", "buffer_size", "total_steps", "n_envs", "eval_every", "target_update_period",
+                     "updates_per_iteration", "max_episode_steps", "learning_starts", "train_episode_steps"):
+            value, least = getattr(self, name), 0 if name == "learning_starts" else 1
+            if value is None and name == "train_episode_steps":
+                continue
+            if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or value < least:
+                raise ValueError(f"{name} must be an integer >= {least}, got {value!r}")
+        if not (isinstance(self.hidden, tuple) and all(
+                isinstance(h, (int, np.integer)) and not isinstance(h, bool) and h >= 1 for h in self.hidden)):
+            raise ValueError(f"hidden must be a tuple of positive layer widths such as (64, 64), got {self.hidden!r}")
+        numbers = {k: getattr(self, k) for k in ("gamma", "learning_rate", "epsilon_start", "epsilon_end",
+                                                 "epsilon_fraction", "alpha", "beta", "priority_eps", "shaping",
+                                                 "huber_delta", "max_grad_norm")}
+        if self.beta_end is not None:
+            numbers["beta_end"] = self.beta_end
+        for name, value in numbers.items():
+            if isinstance(value, bool) or not isinstance(value, (int, float, np.floating, np.integer)) \
+                    or not np.isfinite(value):
+                raise ValueError(f"{name} must be a finite number, got {value!r}")
+        checks = [  # (holds, what it should be)
+            (0.0 <= self.gamma <= 1.0, f"gamma must be in [0, 1], got {self.gamma}"),
+            (self.learning_rate > 0, f"learning_rate must be positive, got {self.learning_rate}"),
+            (0.0 < self.epsilon_start <= 1.0, f"epsilon_start must be in (0, 1], got {self.epsilon_start}"),
+            (0.0 <= self.epsilon_end <= self.epsilon_start,
+             f"epsilon_end must be in [0, epsilon_start] = [0, {self.epsilon_start}], got {self.epsilon_end}"),
+            (0.0 < self.epsilon_fraction <= 1.0, f"epsilon_fraction must be in (0, 1], got {self.epsilon_fraction}"),
+            (self.alpha >= 0 and self.beta >= 0, f"alpha and beta must be >= 0, got {self.alpha}, {self.beta}"),
+            (self.beta_end is None or self.beta_end >= 0, f"beta_end must be >= 0 or None, got {self.beta_end}"),
+            (self.priority_eps >= 0, f"priority_eps must be >= 0, got {self.priority_eps}"),
+            (self.huber_delta > 0, f"huber_delta must be positive, got {self.huber_delta}"),
+            (self.max_grad_norm > 0, f"max_grad_norm must be positive, got {self.max_grad_norm}"),
+        ]
+        for holds, message in checks:
+            if not holds:
+                raise ValueError(message)
+        if self.epsilon in ("paper", "exponential") and not 0 < self.epsilon_end < self.epsilon_start:
+            raise ValueError(f"the {self.epsilon} schedule never reaches 0 and must fall: give "
+                             f"0 < epsilon_end < epsilon_start, got {self.epsilon_end} and {self.epsilon_start}")
 
     def epsilon_schedule(self):
         """The ε schedule (a callable of the env step) this config describes."""
@@ -161,7 +199,7 @@ class DQNConfig:
         if self.epsilon == "exponential":
             decay = (self.epsilon_end / self.epsilon_start) ** (1.0 / duration) if self.epsilon_end > 0 else 0.0
             return ExponentialSchedule(self.epsilon_start, 0.0, decay)
-        return PaperEpsilon.fitted(duration, eps_min=self.epsilon_end)
+        return PaperEpsilon.fitted(duration, eps_min=self.epsilon_end, eps_start=self.epsilon_start)
 
     def to_json(self) -> str:
         """The config as JSON (checkpoints store it)."""
@@ -298,7 +336,12 @@ class DQN:
         # every state are one table per copy, cheaper than evaluating it on every minibatch
         self.tabulate_target = model.n_states <= cfg.target_update_period * cfg.batch_size
         self._target_table, self._target_version = None, None
-        lr = cfg.learning_rate if learning_rates is None else learning_rates
+        lr = cfg.learning_rate
+        if learning_rates is not None:
+            lr = torch.as_tensor(learning_rates, dtype=torch.float32).reshape(-1)
+            if lr.numel() != M or not bool(torch.all(torch.isfinite(lr) & (lr > 0))):
+                raise ValueError(f"learning_rates must be {M} positive numbers, one per seed, got "
+                                 f"{lr.tolist()}")
         self.optimizer = StackedAdam(self.online.parameters(), lr)
         # the training loop's arithmetic in numpy, on the same memory as the torch modules
         # (made after the optimizer, whose flat tensor now holds the online weights)
@@ -401,7 +444,8 @@ class DQN:
         else:
             q_next = self.target_net.q_values(next_states)
         if cfg.double:
-            # Double DQN, eq. (4): choose a* with the online net, evaluate it with the target net
+            # Double DQN (eq. 4 as the paper's text and Algorithm 1, line 10 read it, see
+            # chapter 4): choose a* with the online net, evaluate it with the target net
             a_star = q_next_online.argmax(axis=-1)
             v_next = q_next[self._rows, np.arange(a_star.shape[1]), a_star]
         else:
@@ -472,7 +516,9 @@ class DQN:
             checkpoint_path=None, checkpoint_every: int | None = None, callback=None) -> list[dict]:
         """Train until ``until`` env steps per learner (default ``total_steps``).
 
-        Evaluates every ``eval_every`` steps; with ``stop_when_near_optimal`` stops once
+        Evaluates every ``eval_every`` steps, and once more at the end of the budget
+        (``total_steps``) if it ends between two evaluations, so the last entry of each
+        history scores the final weights; with ``stop_when_near_optimal`` stops once
         every learner counts as near-optimal (:func:`first_near_optimal`). With
         ``checkpoint_path`` saves a checkpoint every ``checkpoint_every`` steps and at the
         end. ``callback(agent)`` runs after every iteration (Population Based Training
@@ -481,6 +527,10 @@ class DQN:
         """
         cfg = self.config
         until = cfg.total_steps if until is None else int(until)
+        if checkpoint_every is not None and (isinstance(checkpoint_every, bool) or
+                                             not isinstance(checkpoint_every, (int, np.integer)) or checkpoint_every < 1):
+            raise ValueError(f"checkpoint_every must be a positive number of env steps (or None: only at the end), "
+                             f"got {checkpoint_every!r}")
         bar = tqdm(total=until, initial=self.step, disable=not progress, unit="step", desc="DQN")
         next_eval = (self.step // cfg.eval_every + 1) * cfg.eval_every
         next_ckpt = None
@@ -509,6 +559,9 @@ class DQN:
             if next_ckpt is not None and self.step >= next_ckpt:
                 self.save(checkpoint_path)
                 next_ckpt += checkpoint_every
+        if self.step >= cfg.total_steps and self.histories[0]["eval/step"][-1:] != [self.step]:
+            # the budget ran out between evaluations: score the final weights too
+            self.evaluate((self.step - s0) * self.members / max(time.perf_counter() - t0, 1e-9))
         bar.close()
         if checkpoint_path is not None:
             self.save(checkpoint_path)

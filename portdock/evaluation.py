@@ -44,7 +44,8 @@ class Score(NamedTuple):
     success: np.ndarray
     """probability of docking within the time limit per start"""
     near_optimal: bool
-    """score >= 0.98 and success >= 0.99 from every start"""
+    """score >= 0.98 and success >= 0.99 from every start (or, from a start where even the
+    optimum docks with probability under 1, success within 0.01 of the optimum's)"""
 
 
 def greedy_policy(q_values: np.ndarray) -> np.ndarray:
@@ -89,6 +90,8 @@ def first_near_optimal(history: dict, consecutive: int = CONSECUTIVE):
     last of them: ``{"step", "updates", "seconds", "index"}`` (``None`` where the history
     does not record updates or seconds, as tabular Q-learning's).
     """
+    if isinstance(consecutive, bool) or not isinstance(consecutive, (int, np.integer)) or consecutive < 1:
+        raise ValueError(f"consecutive must be a positive integer (evaluations in a row), got {consecutive!r}")
     run = 0
     for i, ok in enumerate(history["eval/near_optimal"]):
         run = run + 1 if ok else 0

@@ -64,6 +64,12 @@ class PBTConfig:
             raise ValueError(f"interval must be at least 1 update, got {self.interval}")
         if self.ranking not in ("returns", "exact"):
             raise ValueError(f"ranking must be 'returns' or 'exact', got {self.ranking!r}")
+        if isinstance(self.eval_episodes, bool) or not isinstance(self.eval_episodes, int) or self.eval_episodes < 1:
+            raise ValueError(f"eval_episodes must be a positive integer, got {self.eval_episodes!r}")
+        for name in ("perturb", "lr_range"):
+            pair = getattr(self, name)
+            if not (len(pair) == 2 and all(np.isfinite(x) and x > 0 for x in pair) and pair[0] <= pair[1]):
+                raise ValueError(f"{name} must be a pair (low, high) with 0 < low <= high, got {pair!r}")
 
 
 def truncation_selection(evals: np.ndarray, fraction: float) -> tuple[np.ndarray, np.ndarray]:

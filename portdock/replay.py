@@ -331,6 +331,9 @@ class PrioritizedReplayBuffer(ReplayBuffer):
         if beta is None or not beta >= 0:
             raise ValueError(f"PrioritizedReplayBuffer.sample needs beta >= 0, got {beta!r}")
         total = self.tree.total()
+        if not total > 0:
+            raise ValueError("every stored priority is 0 (eps = 0 and zero TD errors), so P(i) of eq. (5) "
+                             "is undefined: give the buffer eps > 0")
         segment = total / batch_size
         values = (np.arange(batch_size) + self.rng.random(batch_size)) * segment  # in [0, total)
         indices = self.tree._find(np.minimum(values, total))  # (rounding could pass total)

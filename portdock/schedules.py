@@ -160,11 +160,12 @@ class PaperEpsilon:
         return _out(np.minimum(np.maximum(self.raw(t), self.eps_min), self.eps_max), t)
 
     @classmethod
-    def fitted(cls, duration: float, eps_min: float = 0.01, eps_max: float = 1.0) -> "PaperEpsilon":
-        """Eq. (7) fitted to fall from 1 to ``eps_min`` over ``duration`` steps.
+    def fitted(cls, duration: float, eps_min: float = 0.01, eps_max: float = 1.0,
+               eps_start: float = 1.0) -> "PaperEpsilon":
+        """Eq. (7) fitted to fall from ``eps_start`` (default 1) to ``eps_min`` over ``duration`` steps.
 
         - ``delta = 36``: training starts at the peak, so eps only falls;
-        - ``v = 36**3 exp(-6)``: so ``raw(0) = 1`` exactly;
+        - ``v = 36**3 exp(-6) / eps_start``: so ``raw(0) = eps_start`` exactly;
         - ``scale``: so that ``raw(duration) = eps_min``. The fall ends at the ``x > 36``
           solving ``x**3 exp(-sqrt x) = eps_min * v``; with ``y = sqrt x`` that is
           ``y**6 exp(-y) = c``, whose root beyond the peak is
@@ -175,10 +176,12 @@ class PaperEpsilon:
         """
         if duration <= 0:
             raise ValueError(f"duration must be positive, got {duration}")
-        if not 0.0 < eps_min < 1.0:
-            raise ValueError(f"eps_min must be in (0, 1), got {eps_min}")
-        v = cls.PEAK_HEIGHT
-        c = eps_min * v
+        if not 0.0 < eps_start <= 1.0:
+            raise ValueError(f"eps_start must be in (0, 1], got {eps_start}")
+        if not 0.0 < eps_min < eps_start:
+            raise ValueError(f"eps_min must be in (0, eps_start) = (0, {eps_start:g}), got {eps_min}")
+        v = cls.PEAK_HEIGHT / eps_start
+        c = eps_min * cls.PEAK_HEIGHT / eps_start  # = eps_min * v
         y = float(-6.0 * lambertw(-(c ** (1.0 / 6.0)) / 6.0, -1).real)
         return cls(delta=cls.PEAK, v=v, eps_min=eps_min, eps_max=eps_max,
                    scale=(y * y - cls.PEAK) / duration)

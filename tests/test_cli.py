@@ -20,14 +20,38 @@ def test_plan_writes_the_documented_json_and_a_figure(tmp_path):
     assert data["env_steps"] >= 20000
     path = data["grid_path"]
     assert all(abs(a[0] - b[0]) + abs(a[1] - b[1]) == 1 for a, b in zip(path, path[1:]))
-    if data["success"]:
-        assert code == 0
-        assert path[-1] == data["goal"] and path[0] == data["start"]
-        assert data["collision_free"] and data["min_clearance"] >= 0.5 - 1e-9
-        assert data["route"][0] == pytest.approx(path[0]) and data["route"][-1] == pytest.approx(path[-1])
-        assert data["policy_return"] <= data["optimal_return"] + 1e-9
-    else:
-        assert code == 1 and data["route"] == []
+    # seed 0 docks on the training harbour within 20 000 steps (a known outcome of this run)
+    assert data["success"] and code == 0
+    assert path[-1] == data["goal"] and path[0] == data["start"]
+    assert data["collision_free"] and data["min_clearance"] >= 0.5 - 1e-9
+    assert data["route"][0] == pytest.approx(path[0]) and data["route"][-1] == pytest.approx(path[-1])
+    assert data["policy_return"] <= data["optimal_return"] + 1e-9
+
+
+def test_plan_refuses_a_figure_name_it_cannot_write_before_training(tmp_path, capsys):
+    assert main(["plan", "--map", "training", "--steps", "100000", "--out", str(tmp_path / "route")]) == 2
+    err = capsys.readouterr().err
+    assert "--out" in err and ".png" in err and "env steps" not in err  # refused before any training
+    assert list(tmp_path.iterdir()) == []
+
+
+def test_config_file_with_wrong_values_is_one_clear_error(tmp_path, capsys):
+    for fields, message in [({"batch_size": "32"}, "batch_size must be an integer"),
+                            ({"hidden": 5}, "hidden must be a tuple"),
+                            ({"max_grad_norm": -1}, "max_grad_norm must be positive"),
+                            ([1, 2], "one JSON object")]:
+        config = tmp_path / "config.json"
+        config.write_text(json.dumps(fields))
+        code = main(["train", "--map", "training", "--steps", "100", "--no-progress", "--config", str(config),
+                     "--checkpoint-dir", str(tmp_path / "run")])
+        err = capsys.readouterr().err.strip()
+        assert code == 2 and message in err and len(err.splitlines()) == 1
+
+
+def test_an_empty_checkpoint_file_is_a_clear_error(tmp_path, capsys):
+    (tmp_path / "agent.pt").write_bytes(b"")
+    assert main(["train", "--map", "training", "--checkpoint-dir", str(tmp_path), "--resume"]) == 2
+    assert "not a readable checkpoint" in capsys.readouterr().err
 
 
 @pytest.mark.parametrize("argv, message", [
@@ -42,9 +66,11 @@ def test_bad_input_exits_with_status_2_and_one_line(argv, message, capsys):
 
 
 def test_bad_flags_exit_nonzero():
-    with pytest.raises(SystemExit) as info:
-        main(["plan", "--start", "not-a-cell"])
-    assert info.value.code == 2
+    for argv in (["plan", "--start", "not-a-cell"], ["plan", "--steps", "0"],
+                 ["train", "--checkpoint-dir", "x", "--checkpoint-every", "-5"]):
+        with pytest.raises(SystemExit) as info:
+            main(argv)
+        assert info.value.code == 2
     with pytest.raises(SystemExit) as info:
         main(["fly"])
     assert info.value.code == 2

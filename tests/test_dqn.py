@@ -181,6 +181,18 @@ def test_config_validation_and_json_round_trip():
         DQNConfig(epsilon="cosine")
     with pytest.raises(ValueError, match="gamma"):
         DQNConfig(gamma=1.5)
+    # values that would train silently wrong (a negative clip flips the gradient, a negative
+    # rate climbs the loss) or fail only later are refused up front, naming the field
+    for field, value in [("max_grad_norm", -1.0), ("learning_rate", -1e-3), ("huber_delta", 0.0),
+                         ("updates_per_iteration", 0), ("epsilon_fraction", -1.0), ("learning_starts", -5),
+                         ("batch_size", 2.5), ("batch_size", "32"), ("beta_end", -0.1), ("hidden", 5),
+                         ("epsilon_end", 1.5), ("epsilon_start", 0.0), ("double", 1), ("features", "pixels"),
+                         ("learning_rate", float("nan"))]:
+        with pytest.raises(ValueError, match=field):
+            DQNConfig(**{field: value})
+    with pytest.raises(ValueError, match="0 < epsilon_end < epsilon_start"):
+        DQNConfig(epsilon="exponential", epsilon_start=0.05, epsilon_end=0.05)
+    assert DQNConfig(hidden=[8, 8]).hidden == (8, 8)  # a list (from JSON) is stored as a tuple
     cfg = dataclasses.replace(TINY, hidden=(16,), beta_end=1.0)
     assert DQNConfig.from_json(cfg.to_json()) == cfg
 
@@ -196,3 +208,54 @@ def test_large_port_config_changes_only_what_it_says():
     assert large_port_config(learning_rate=3e-4).learning_rate == 3e-4
     with pytest.raises(TypeError):
         LARGE_PORT["hidden"] = (8,)  # read-only
+
+
+def test_every_schedule_starts_at_epsilon_start_and_ends_at_epsilon_end():
+    for kind in ("linear", "exponential", "paper"):
+        cfg = DQNConfig(epsilon=kind, epsilon_start=0.3, epsilon_end=0.05, epsilon_fraction=0.5, total_steps=1_000)
+        schedule = cfg.epsilon_schedule()
+        assert float(schedule(0)) == pytest.approx(0.3, rel=1e-12), kind
+        assert float(schedule(500)) == pytest.approx(0.05, rel=1e-9), kind
+
+
+def test_the_final_weights_are_scored_when_the_budget_ends_between_evaluations():
+    cfg = dataclasses.replace(TINY, total_steps=1_000, eval_every=300)
+    agent = DQN(small_env(), cfg, seeds=[0])
+    h = agent.run(progress=False)[0]
+    assert h["eval/step"] == [300, 600, 900, 1_000]
+    assert h["eval/score"][-1] == agent.scorer(agent.greedy_policies()[0]).score.tolist()
+    again = agent.run(progress=False)[0]  # nothing left to train: no second final evaluation
+    assert again["eval/step"] == [300, 600, 900, 1_000]
+
+
+def test_bad_run_and_learner_arguments_are_refused():
+    env = small_env()
+    with pytest.raises(ValueError, match="checkpoint_every"):
+        DQN(env, TINY, seeds=[0]).run(progress=False, checkpoint_path="x.pt", checkpoint_every=-5)
+    with pytest.raises(ValueError, match="learning_rates must be 2 positive numbers"):
+        DQN(env, TINY, seeds=[0, 1], learning_rates=[1e-3])
+    with pytest.raises(ValueError, match="learning_rates"):
+        DQN(env, TINY, seeds=[0, 1], learning_rates=[1e-3, -1e-3])
+    with pytest.raises(ValueError, match="consecutive"):
+        first_near_optimal({"eval/near_optimal": [False], "eval/step": [1]}, consecutive=0)
+
+
+def test_checkpoint_files_refuse_unloadable_states_and_get_a_normal_mode(tmp_path):
+    import os
+
+    from portdock import checkpoint
+
+    path = checkpoint.save({"kind": "x", "weights": torch.zeros(3)}, tmp_path / "a.pt")
+    good = path.read_bytes()
+    mask = os.umask(0o022)
+    os.umask(mask)
+    assert path.stat().st_mode & 0o777 == 0o666 & ~mask  # as open() would make it, not private
+    # a state that torch.load(weights_only=True) would refuse is refused when saving, and the
+    # last good file stays
+    with pytest.raises(CheckpointError, match="would not load back safely"):
+        checkpoint.save({"kind": "x", "weights": np.zeros(3)}, path)
+    assert path.read_bytes() == good and [p.name for p in tmp_path.iterdir()] == ["a.pt"]
+    empty = tmp_path / "empty.pt"
+    empty.write_bytes(b"")
+    with pytest.raises(CheckpointError, match="not a readable checkpoint"):
+        checkpoint.load(empty, "x")

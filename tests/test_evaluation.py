@@ -47,5 +47,5 @@ def test_greedy_policy_takes_the_first_of_tied_actions():
 
 
 def test_paper_epsilon_needs_a_positive_floor():
-    with pytest.raises(ValueError, match="epsilon_end > 0"):
+    with pytest.raises(ValueError, match="0 < epsilon_end < epsilon_start"):
         DQNConfig(epsilon="paper", epsilon_end=0.0)

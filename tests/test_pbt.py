@@ -95,6 +95,10 @@ def test_bad_population_settings_raise():
         PBTConfig(members=1)
     with pytest.raises(ValueError, match="truncation"):
         PBTConfig(truncation=0.7)
+    for field, value in [("eval_episodes", 0), ("lr_range", (0.0, 1e-2)), ("lr_range", (1e-2, 1e-4)),
+                         ("perturb", (-1.0, 0.5))]:
+        with pytest.raises(ValueError, match=field):
+            PBTConfig(**{field: value})
 
 
 def test_replay_schedule_sets_the_scheduled_rate_at_every_update(monkeypatch):

@@ -211,9 +211,9 @@ def test_progress_bar_can_be_turned_off(capsys, corridor):
 
 
 def test_bad_config_is_refused(corridor):
-    with pytest.raises(ValueError):
+    with pytest.raises(ValueError, match="0 < alpha <= 1"):
         train_q_learning(make_env(corridor), QLearningConfig(alpha=0.0), progress=False)
-    with pytest.raises(ValueError):
+    with pytest.raises(ValueError, match="n_envs, total_steps and eval_every must be positive"):
         train_q_learning(make_env(corridor), QLearningConfig(n_envs=0), progress=False)
 
 

@@ -7,6 +7,8 @@ a size-1 buffer, zero-priority leaves drawn.
 
 from __future__ import annotations
 
+import copy
+
 import numpy as np
 import pytest
 from scipy.stats import chisquare
@@ -286,7 +288,9 @@ def test_uniform_buffer_wraps_around_and_keeps_the_newest():
     np.testing.assert_array_equal(s.obs, buffer._obs[s.indices])
     assert s.indices.min() >= 0 and s.indices.max() < 10
     np.testing.assert_array_equal(s.weights, 1.0)
-    buffer.update_priorities(s.indices, np.ones(1000))  # does nothing
+    twin = copy.deepcopy(buffer)
+    assert buffer.update_priorities(s.indices, 1e3 * np.arange(1000.0)) is None  # uniform: no priorities
+    np.testing.assert_array_equal(buffer.sample(50).indices, twin.sample(50).indices)  # nothing changed
 
 
 def test_batch_larger_than_capacity_keeps_its_newest():
@@ -366,6 +370,11 @@ def test_bad_input_raises_clear_errors():
         per.update_priorities([3], [1.0])
     with pytest.raises(ValueError, match="alpha must be non-negative"):
         PrioritizedReplayBuffer(4, alpha=-0.5)
+    zero = PrioritizedReplayBuffer(4, eps=0.0)  # eps = 0 and only zero TD errors: P(i) is 0/0
+    zero.add([0], [0], [0.0], [1], [False])
+    zero.update_priorities([0], [0.0])
+    with pytest.raises(ValueError, match="every stored priority is 0.*eps > 0"):
+        zero.sample(2, beta=0.5)
     tree = SumTree(4)
     with pytest.raises(ValueError, match="finite and non-negative"):
         tree.update([0], [-1.0])

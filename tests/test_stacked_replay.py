@@ -90,17 +90,22 @@ def test_a_member_does_not_depend_on_the_other_members():
 def test_sum_tree_nodes_are_sums_and_find_matches_searchsorted(top_nodes):
     rng = np.random.default_rng(3)
     tree = StackedSumTree(3, 1000)
+    alone = [SumTree(1000) for _ in range(3)]
     for _ in range(50):
         idx = rng.integers(0, 1000, size=(3, 40))
-        tree.update(idx, rng.exponential(size=(3, 40)) * (rng.random((3, 40)) < 0.8))
+        prio = rng.exponential(size=(3, 40)) * (rng.random((3, 40)) < 0.8)
+        tree.update(idx, prio)
+        for m in range(3):
+            alone[m].update(idx[m], prio[m])
     p = tree.priorities
     np.testing.assert_allclose(tree.total(), p.sum(axis=1), rtol=1e-12)
     values = rng.uniform(0, 1, size=(3, 500)) * tree.total()[:, None]
     found = tree.find(values)
     for m in range(3):
         expect = np.searchsorted(np.cumsum(p[m]), values[m], side="right")
-        agree = found[m] == expect
-        assert agree.mean() > 0.99  # equal but at float boundaries
+        np.testing.assert_array_equal(found[m], alone[m].find(values[m]))  # member m's own tree, to the bit
+        agree = found[m] == expect  # a prefix sum adds in another order: equal but at float boundaries
+        assert agree.mean() > 0.99
         assert (p[m, found[m]] > 0).all()  # never a zero leaf
 
 
