@@ -16,7 +16,7 @@ from .expansion import choose_depth, complexity
 from .model import ACTION_NAMES, PortModel, Rewards
 from .wind import WindField, check_level
 
-__all__ = ["PortDockingEnv", "ENV_ID", "DEFAULT_MAX_EPISODE_STEPS", "OBSERVATIONS", "EVENTS", "encode"]
+__all__ = ["PortDockingEnv", "ENV_ID", "DEFAULT_MAX_EPISODE_STEPS", "OBSERVATIONS", "EVENTS", "encode", "time_limit"]
 
 #: The id under which the env is registered with Gymnasium.
 ENV_ID = "portdock/PortDocking-v0"
@@ -259,3 +259,14 @@ class PortDockingEnv(gym.Env):
         if self._cell is not None:
             image[self._cell] = (250, 230, 40)
         return np.kron(image.astype(np.uint8), np.ones((scale, scale, 1), dtype=np.uint8))
+
+
+def time_limit(env) -> int:
+    """The episode time limit of a (possibly wrapped) env: the tightest ``TimeLimit``
+    around it, else :data:`DEFAULT_MAX_EPISODE_STEPS` (an unwrapped env or a model)."""
+    limits, e = [], env
+    while e is not None and not isinstance(e, PortModel):
+        if getattr(e, "_max_episode_steps", None):
+            limits.append(int(e._max_episode_steps))
+        e = getattr(e, "env", None)
+    return min(limits) if limits else DEFAULT_MAX_EPISODE_STEPS

@@ -59,6 +59,9 @@ def layer_penalties(layers: np.ndarray, depth: int, innermost: float = 0.5) -> n
     outside the expansion cost nothing.
     """
     layers = np.asarray(layers)
+    if layers.size and layers.max() > depth:
+        raise ValueError(f"layers go {layers.max()} deep but depth is {depth}: pass the depth the layers "
+                         "were made with (expansion_layers(land, depth))")
     if depth == 0:
         return np.zeros(layers.shape)
     return np.where(layers > 0, innermost * (depth - layers + 1) / depth, 0.0)

@@ -29,6 +29,9 @@ def to_grayscale(image: np.ndarray) -> np.ndarray:
         raise ValueError(
             f"expected an image of shape (H, W), (H, W, 3) or (H, W, 4), got {arr.shape}"
         )
+    if not (np.issubdtype(arr.dtype, np.number) and np.isfinite(arr).all()):
+        raise ValueError(f"an image must hold finite numbers, got dtype {arr.dtype}"
+                         + ("" if not np.issubdtype(arr.dtype, np.number) else " with NaN or infinite values"))
     is_float = np.issubdtype(arr.dtype, np.floating)
     arr = arr.astype(np.float64)
     if is_float:  # floats are on matplotlib's [0, 1] scale
@@ -41,7 +44,12 @@ def to_grayscale(image: np.ndarray) -> np.ndarray:
 
 
 def read_grayscale(path: str | Path) -> np.ndarray:
-    """Read an image file (PNG, JPEG, ... anything Pillow opens) as float grayscale."""
+    """Read an image file (PNG, JPEG, ... anything Pillow opens) as float grayscale in [0, 255].
+
+    16-bit gray images are put on the same scale (``v * 255 / 65535``), so that a given
+    threshold means the same for every file; 32-bit and float gray images are stretched
+    from their own minimum and maximum.
+    """
     from PIL import Image, UnidentifiedImageError
 
     path = Path(path)
@@ -49,6 +57,14 @@ def read_grayscale(path: str | Path) -> np.ndarray:
         raise FileNotFoundError(f"no image file at {path}")
     try:
         with Image.open(path) as img:
+            if img.mode.startswith("I;16"):  # 16-bit gray: RGB conversion would clip it at 255
+                return np.asarray(img, dtype=np.float64) * (255.0 / 65535.0)
+            if img.mode in ("I", "F"):  # 32-bit integer or float gray: its own range to [0, 255]
+                gray = np.asarray(img, dtype=np.float64)
+                if not np.isfinite(gray).all():
+                    raise ValueError(f"{path} holds NaN or infinite gray levels")
+                span = gray.max() - gray.min()
+                return (gray - gray.min()) * (255.0 / span if span > 0 else 0.0)
             rgb = np.asarray(img.convert("RGB"))
     except UnidentifiedImageError as err:
         raise ValueError(f"{path} is not an image Pillow can read: {err}") from None
@@ -107,6 +123,8 @@ def block_grid(mask: np.ndarray, block: int, land_fraction: float = 0.5) -> np.n
     if not 0.0 < land_fraction <= 1.0:
         raise ValueError(f"land_fraction must be in (0, 1], got {land_fraction}")
     mask = np.asarray(mask, dtype=bool)
+    if mask.ndim != 2:
+        raise ValueError(f"block_grid needs a 2-D pixel mask, got shape {mask.shape}")
     rows, cols = mask.shape[0] // block, mask.shape[1] // block
     if rows == 0 or cols == 0:
         raise ValueError(

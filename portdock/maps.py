@@ -72,9 +72,7 @@ class PortMap:
         land.setflags(write=False)
         object.__setattr__(self, "land", land)
         starts = self.starts
-        if isinstance(starts, tuple) and len(starts) == 2 and all(
-            np.isscalar(v) for v in starts
-        ):
+        if len(starts) == 2 and all(np.isscalar(v) for v in starts):
             starts = [starts]  # a single (row, col) given as the list of starts
         starts = [self._as_cell(s, "start") for s in starts]
         if not starts:
@@ -91,8 +89,11 @@ class PortMap:
     def _as_cell(self, cell, what: str) -> Cell:
         try:
             r, c = (int(v) for v in cell)
+            whole = all(float(v) == int(v) for v in cell)
         except (TypeError, ValueError):
             raise PortMapError(f"{what} must be a (row, col) pair, got {cell!r}") from None
+        if not whole:
+            raise PortMapError(f"{what} must be a (row, col) pair of whole cell indices, got {tuple(cell)!r}")
         h, w = self.land.shape
         if not (0 <= r < h and 0 <= c < w):
             raise PortMapError(
@@ -118,8 +119,6 @@ class PortMap:
     @classmethod
     def from_array(cls, land, starts, goal, *, cell_size=None, name="port") -> "PortMap":
         """A port map from a boolean array (``True`` = land), start cells and a goal."""
-        if len(starts) == 2 and all(np.isscalar(v) for v in starts):
-            starts = [starts]  # a single (row, col)
         return cls(np.asarray(land, dtype=bool), list(starts), tuple(goal), cell_size, name)
 
     @classmethod

@@ -128,7 +128,7 @@ class PortModel:
         if land[nr, nc]:
             return (r, c), rw.step + rw.collision, True, COLLIDED
         if (nr, nc) == goal:
-            return (nr, nc), rw.step + rw.goal, True, DOCKED
+            return (int(nr), int(nc)), rw.step + rw.goal, True, DOCKED
         k = self.drift_steps((nr, nc), u)
         wr, wc = self.drift_vec[nr, nc]
         for _ in range(k):

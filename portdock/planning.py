@@ -20,10 +20,10 @@ import numpy as np
 from scipy import sparse
 from scipy.sparse import csgraph
 
-from .env import DEFAULT_MAX_EPISODE_STEPS
+from .env import time_limit
 from .expansion import expansion_layers, layer_penalties
 from .maps import NEIGHBOURS, NoWaterRouteError, PortMap
-from .model import DOCKED, COLLIDED, PortModel
+from .model import ACTION_NAMES, COLLIDED, DOCKED, PortModel
 
 __all__ = [
     "astar",
@@ -151,13 +151,7 @@ def _horizon(env, horizon: int | None) -> int:
         if int(horizon) != horizon or horizon < 1:
             raise ValueError(f"horizon must be a positive whole number of steps, got {horizon!r}")
         return int(horizon)
-    limits = []
-    e = env
-    while e is not None and not isinstance(e, PortModel):
-        if getattr(e, "_max_episode_steps", None):
-            limits.append(int(e._max_episode_steps))
-        e = getattr(e, "env", None)
-    return min(limits) if limits else DEFAULT_MAX_EPISODE_STEPS
+    return time_limit(env)
 
 
 def _check_gamma(gamma: float) -> float:
@@ -300,6 +294,19 @@ def evaluate_policy(env, policy, gamma: float = 1.0, horizon: int | None = None)
 
 
 # -- paths of a policy ---------------------------------------------------------------
+def _deterministic(policy, model, who: str) -> np.ndarray:
+    """``policy`` as ``(S,)`` integer actions, or a clear error (a stochastic ``(S, A)`` one, say)."""
+    acts = np.asarray(policy)
+    if acts.shape == model.shape:  # an (H, W) grid of actions, as evaluate_policy accepts
+        acts = acts.reshape(-1)
+    if acts.shape != (model.n_states,) or not np.issubdtype(acts.dtype, np.integer):
+        raise ValueError(f"{who} needs a deterministic policy: {model.n_states} integer actions, one per "
+                         f"state; got an array of shape {acts.shape} and dtype {acts.dtype}")
+    if acts.size and (acts.min() < 0 or acts.max() >= 4):
+        raise ValueError(f"{who}: actions must be 0..3 ({', '.join(ACTION_NAMES)}), got [{acts.min()}, {acts.max()}]")
+    return acts
+
+
 def nominal_path(env, policy, start=None, max_steps: int | None = None) -> list[tuple[int, int]]:
     """The path a deterministic policy takes when the wind happens not to push (k = 0).
 
@@ -307,12 +314,17 @@ def nominal_path(env, policy, start=None, max_steps: int | None = None) -> list[
     cell (the policy loops) or ``max_steps``.
     """
     m = _model(env)
-    acts = np.asarray(policy).reshape(-1)
-    if acts.shape != (m.n_states,):
-        raise ValueError("nominal_path needs a deterministic policy, one action per state")
-    cell = m.port_map.starts[0] if start is None else tuple(start)
+    acts = _deterministic(policy, m, "nominal_path")
+    if start is None:
+        cell = m.port_map.starts[0]
+    elif isinstance(start, (int, np.integer)):
+        cell = m.port_map.starts[int(start)]  # an index into the map's starts, as in reset()
+    else:
+        cell = tuple(int(v) for v in start)
+    if max_steps is not None and (isinstance(max_steps, bool) or max_steps < 1):
+        raise ValueError(f"max_steps must be a positive number of steps (or None: the horizon), got {max_steps!r}")
     path, seen = [cell], {cell}
-    for _ in range(max_steps or _horizon(env, None)):
+    for _ in range(max_steps if max_steps is not None else _horizon(env, None)):
         s, a = m.state(cell), int(acts[m.state(cell)])
         cell = m.cell(m.next_state[s, a, 0])
         path.append(cell)
@@ -328,7 +340,7 @@ def rollout(env, policy, start=None, seed: int | None = None):
     ``env`` is a (possibly wrapped) :class:`portdock.PortDockingEnv`; the wind is sampled
     from its generator, seeded by ``seed``.
     """
-    acts = np.asarray(policy).reshape(-1)
+    acts = _deterministic(policy, _model(env), "rollout")
     options = None if start is None else {"start": start}
     _, info = env.reset(seed=seed, options=options)
     m = _model(env)

@@ -140,7 +140,7 @@ def simplify_turns(points, land, margin: float = 0.5) -> list[tuple]:
     land square (exact distance). A staircase in open water becomes one straight leg.
     ``land`` is a boolean grid or a :class:`PortMap`.
     """
-    pts = np.asarray(points, dtype=np.float64).reshape(-1, 2)
+    pts = _points(points, "simplify_turns")
     return [tuple(points[i]) for i in _simplify(pts, _LandIndex(_land_of(land)[0]), margin)]
 
 
@@ -272,6 +272,16 @@ class _LandIndex:
         return d, 0.5 * (q[:-1] + q[1:])
 
 
+def _points(route_points, who: str) -> np.ndarray:
+    """``(N, 2)`` float points, or a clear error for an empty or ill-shaped input."""
+    q = np.asarray(route_points, dtype=np.float64)
+    if q.size == 0 or q.shape[-1] != 2 or q.ndim != 2:
+        raise ValueError(f"{who} needs a non-empty (N, 2) array of [row, col] points, got shape {q.shape}")
+    if not np.isfinite(q).all():
+        raise ValueError(f"{who}: the points must be finite numbers")
+    return q
+
+
 def _off_grid(q: np.ndarray, shape) -> np.ndarray:
     return (q < -0.5).any(axis=1) | (q[:, 0] > shape[0] - 0.5) | (q[:, 1] > shape[1] - 0.5)
 
@@ -286,7 +296,7 @@ def clearance(route_points, land, cell_size: float | None = None) -> Clearance:
     """
     land, size = _land_of(land)
     size = cell_size if cell_size is not None else size
-    d, where = _LandIndex(land).polyline(route_points)
+    d, where = _LandIndex(land).polyline(_points(route_points, "clearance"))
     i = int(np.argmin(d))
     return Clearance(float(d[i]), None if size is None else float(d[i] * size), where[i])
 
@@ -299,15 +309,14 @@ def clearance_profile(route_points, land) -> np.ndarray:
     boolean grid or a :class:`PortMap`. Draw it against ``Route.arc_length``.
     """
     land, _ = _land_of(land)
-    q = np.asarray(route_points, dtype=np.float64).reshape(-1, 2)
-    return _LandIndex(land).signed(q)
+    return _LandIndex(land).signed(_points(route_points, "clearance_profile"))
 
 
 def collides(route_points, land) -> bool:
     """True if the polyline through the points meets a land square (edges count) or
     leaves the grid. ``land`` is a boolean grid or a :class:`PortMap`."""
     land, _ = _land_of(land)
-    q = np.asarray(route_points, dtype=np.float64).reshape(-1, 2)
+    q = _points(route_points, "collides")
     return bool(_off_grid(q, land.shape).any() or _LandIndex(land).polyline(q, 0.0)[0].min() <= 0)
 
 
@@ -350,8 +359,12 @@ def _sample(tck, u_end: float, length: float, samples_per_cell, ends, control, d
 
 
 def _smooth(p: np.ndarray, degree: int, smoothing: float, samples_per_cell: float):
-    if degree < 1:
-        raise ValueError(f"degree must be at least 1, got {degree}")
+    if isinstance(degree, bool) or not isinstance(degree, (int, np.integer)) or not 1 <= degree <= 5:
+        raise ValueError(f"degree must be a whole number from 1 to 5 (scipy's splprep), got {degree!r}")
+    if not smoothing >= 0:
+        raise ValueError(f"smoothing must be >= 0 (0 interpolates the points), got {smoothing}")
+    if not (samples_per_cell > 0 and np.isfinite(samples_per_cell)):
+        raise ValueError(f"samples_per_cell must be a positive number, got {samples_per_cell}")
     k = min(degree, len(p) - 1)
     if k == 1:
         return _polyline(p, samples_per_cell)

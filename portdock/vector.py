@@ -21,7 +21,7 @@ import json
 import numpy as np
 from gymnasium.utils import seeding
 
-from .env import DEFAULT_MAX_EPISODE_STEPS, PortDockingEnv, encode
+from .env import PortDockingEnv, encode, time_limit
 from .model import PortModel
 
 __all__ = ["BatchedPortEnv"]
@@ -34,14 +34,16 @@ class BatchedPortEnv:
         env: a :class:`portdock.PortDockingEnv` (its model, observation encoding and
             starts are used) or a :class:`portdock.model.PortModel`.
         n_envs: number of parallel episodes.
-        max_episode_steps: the time limit (truncation), as ``TimeLimit`` would apply.
+        max_episode_steps: the time limit (truncation), as ``TimeLimit`` would apply;
+            default the limit of the ``TimeLimit`` wrapping ``env`` (as from
+            ``gymnasium.make``), else 400.
         block: uniform numbers drawn per env at a time (a speed knob, no effect on results).
         start_states: states to start episodes from, uniformly; default the map's starts.
             Passing every water state reachable from the berth gives *exploring starts*,
             which change what the learner sees but not the optimal policy.
     """
 
-    def __init__(self, env, n_envs: int, max_episode_steps: int = DEFAULT_MAX_EPISODE_STEPS,
+    def __init__(self, env, n_envs: int, max_episode_steps: int | None = None,
                  block: int = 1024, start_states=None):
         if isinstance(env, PortModel):
             self.model, self.observation = env, "index"
@@ -51,6 +53,8 @@ class BatchedPortEnv:
             raise TypeError(f"expected a PortDockingEnv or PortModel, got {type(env).__name__}")
         if n_envs < 1:
             raise ValueError(f"n_envs must be at least 1, got {n_envs}")
+        if max_episode_steps is None:
+            max_episode_steps = time_limit(env)
         if max_episode_steps < 1:
             raise ValueError(f"max_episode_steps must be at least 1, got {max_episode_steps}")
         self.n_envs, self.max_episode_steps, self._block = int(n_envs), int(max_episode_steps), block
@@ -177,6 +181,7 @@ class BatchedPortEnv:
         for g, s in zip(self._rngs, json.loads(state["rngs"])):
             g.bit_generator.state = s
         self._buf = state["buf"].numpy().copy()
+        self._block = int(self._buf.shape[-1])  # the stream continues as saved, whatever block was given
         self._ptr = state["ptr"].numpy().copy()
         self.states = state["states"].numpy().copy()
         self.elapsed = state["elapsed"].numpy().copy()

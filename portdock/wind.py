@@ -71,7 +71,12 @@ class WindField:
     directions: tuple[str, ...]
 
     def __post_init__(self):
-        zones = np.asarray(self.zones, dtype=np.int64)
+        raw = np.asarray(self.zones)
+        if not (np.issubdtype(raw.dtype, np.integer) or (np.issubdtype(raw.dtype, np.floating)
+                                                         and np.all(raw == np.round(raw)))):
+            raise ValueError(f"zones must hold whole zone indices, got dtype {raw.dtype}"
+                             + (" with fractional values" if np.issubdtype(raw.dtype, np.floating) else ""))
+        zones = raw.astype(np.int64)
         if zones.ndim != 2:
             raise ValueError(f"zones must be a 2-D array of zone indices, got shape {zones.shape}")
         n = len(self.levels)

@@ -7,6 +7,7 @@ import pytest
 import portdock
 from conftest import SMALL_PORT, bfs_distances, make_env
 from portdock import NoWaterRouteError, PortDockingEnv, PortMap, PortMapError, maps
+from portdock.model import ACTION_NAMES
 from portdock.planning import (
     astar,
     cost_map,
@@ -210,6 +211,25 @@ def test_uniform_policy_exact_return_matches_monte_carlo():
         se_p = np.sqrt(stats.success[i] * (1 - stats.success[i]) / n)
         assert abs(docked.mean() - stats.success[i]) < 4 * se_p + 1e-12
     assert (stats.success > 0.01).all()  # the random walk docks sometimes: a real check
+
+
+def test_policy_statistics_on_a_corridor_between_quays_by_hand():
+    # S . . . G between two quays, high wind blowing south, always sail east. Each of the
+    # first three moves ends in water and is then pushed 1 or 2 cells south (into the quay,
+    # a collision) with probability 0.3 + 0.1; the fourth move docks before any drift. So
+    # P(dock) = 0.6^3, E[steps] = 1(.4) + 2(.6)(.4) + 3(.6^2)(.4) + 4(.6^3), and every step
+    # costs 0.1, docking earns 10 and a collision costs 10.
+    env = PortDockingEnv(PortMap.from_ascii("#####\nS...G\n#####"), wind="high", wind_direction="S",
+                         expansion_depth=0)
+    east = np.full(env.model.n_states, ACTION_NAMES.index("right"))
+    stats = policy_statistics(env, east)
+    p_dock = 0.6 ** 3
+    steps = 0.4 + 2 * 0.6 * 0.4 + 3 * 0.36 * 0.4 + 4 * p_dock
+    np.testing.assert_allclose(stats.success, [p_dock], atol=1e-12)
+    np.testing.assert_allclose(stats.collision, [1 - p_dock], atol=1e-12)
+    np.testing.assert_allclose(stats.steps, [steps], atol=1e-12)
+    np.testing.assert_allclose(stats.returns, [-0.1 * steps + 10 * p_dock - 10 * (1 - p_dock)], atol=1e-12)
+    np.testing.assert_allclose(evaluate_policy(env, east), stats.returns, atol=1e-12)
 
 
 def test_policy_statistics_probabilities_are_consistent():
