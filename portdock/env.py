@@ -99,7 +99,7 @@ class PortDockingEnv(gym.Env):
     (+10). Hitting land, by a move or by drift, adds ``rewards.collision`` (-10). A step
     that ends inside expansion layer ``k`` of ``d`` adds
     ``-rewards.layer_penalty * (d - k + 1) / d`` (innermost -0.5 by default); the berth is
-    exempt. The last two never apply together with a collision or docking.
+    exempt. A step that ends in a collision or at the berth pays no layer penalty.
 
     ## Starting State
     One of ``port_map.starts``, uniformly, or the one chosen by

@@ -32,6 +32,7 @@ __all__ = [
     "training_harbour",
 ]
 
+#: a grid cell, ``(row, col)``; row 0 is the top of the chart
 Cell = tuple[int, int]
 
 #: 4-connected moves (up, down, left, right) as (d_row, d_col).
@@ -282,6 +283,7 @@ def bundled() -> PortMap:
 
 
 # -- a small harbour for quick experiments --------------------------------------------
+#: the ASCII chart of :func:`training_harbour` (``#`` land, ``S`` starts, ``G`` the berth)
 TRAINING_HARBOUR = """
 ##################
 ##################

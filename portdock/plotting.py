@@ -19,7 +19,9 @@ from .wind import DIRECTIONS, LEVELS, WindField
 
 __all__ = ["plot_map", "plot_wind", "plot_paths", "plot_values", "plot_policy", "plot_learning_curves"]
 
+#: colours of water and land in every map figure
 WATER, LAND = "#2b5d8c", "#efe9d2"
+#: colour of each wind level in the wind-zone figures
 LEVEL_COLOURS = {"none": "#ffffff", "low": "#ffe08a", "medium": "#ffa94d", "high": "#e8590c"}
 
 
