@@ -6,8 +6,9 @@ per member):
 
 1. **Cost.** Wall and CPU seconds of a ``--members`` population (:class:`portdock.pbt.PBT`,
    all members in one batched :class:`portdock.dqn.DQN`) against one agent trained for
-   the same number of env steps and gradient updates. The target: the population
-   at most 3x one agent's wall time on these 2 cores.
+   the same number of env steps and gradient updates, after an untimed warm-up run; the
+   fastest of ``--repeats`` runs of each is shown (one run can be slowed by the machine).
+   The target: the population at most 3x one agent's wall time on these 2 cores.
 2. **Reach.** For each of ``--seeds`` independent populations, the members' *late score*
    for PBT ranked as in the paper (mean of the last 10 episode returns), PBT ranked by
    the exact score (``ranking="exact"``), and a grid of fixed learning rates spaced
@@ -60,10 +61,11 @@ def main(argv=None) -> None:
     parser.add_argument("--seeds", type=int, default=3, help="independent populations (and grids)")
     parser.add_argument("--steps", type=int, default=20_000, help="env steps per member")
     parser.add_argument("--interval", type=int, default=250, help="gradient updates between exploit steps")
+    parser.add_argument("--repeats", type=int, default=3, help="timed runs of the cost figure (fastest kept)")
     parser.add_argument("--quick", action="store_true", help="4 members, 1 population, 4 000 steps")
     args = parser.parse_args(argv)
     if args.quick:
-        args.members, args.seeds, args.steps = 4, 1, 4_000
+        args.members, args.seeds, args.steps, args.repeats = 4, 1, 4_000, 1
     torch.set_num_threads(1)
     env = PortDockingEnv(maps.training_harbour(), wind="medium")
     config = book_config(total_steps=args.steps)
@@ -71,13 +73,21 @@ def main(argv=None) -> None:
           f"torch {torch.__version__} on 1 thread; training harbour, medium wind, {args.steps:,} env steps "
           f"per member, interval {args.interval} updates\n")
 
-    # 1. cost: one agent, then the population, the same steps and updates per member
-    one = DQN(env, config, seeds=[0])
-    _, w1, c1 = timed(lambda: one.run(progress=False))
-    pop = PBT(env, config, PBTConfig(members=args.members, interval=args.interval, seed=0))
-    _, wp, cp = timed(lambda: pop.run(progress=False))
+    # 1. cost: one agent, then the population, the same steps and updates per member; after
+    # an untimed warm-up run, the fastest of --repeats runs of each (fresh objects each time)
+    DQN(env, config, seeds=[0]).run(until=2_000, progress=False)
+    ones, pops, w1, c1, wp, cp = [], [], [], [], [], []
+    for _ in range(args.repeats):
+        ones.append(DQN(env, config, seeds=[0]))
+        _, w, c = timed(lambda: ones[-1].run(progress=False))
+        w1.append(w), c1.append(c)
+        pops.append(PBT(env, config, PBTConfig(members=args.members, interval=args.interval, seed=0)))
+        _, w, c = timed(lambda: pops[-1].run(progress=False))
+        wp.append(w), cp.append(c)
+    one, pop = ones[0], pops[0]
     assert pop.agent.updates == one.updates
-    print(f"cost, {one.updates} updates per member:")
+    w1, c1, wp, cp = min(w1), min(c1), min(wp), min(cp)
+    print(f"cost, {one.updates} updates per member, fastest of {args.repeats} runs each:")
     print(f"  one agent          {w1:7.1f} s wall {c1:7.1f} s CPU")
     print(f"  {args.members:2d} members (PBT)  {wp:7.1f} s wall {cp:7.1f} s CPU   "
           f"= {wp / w1:.2f}x one agent's wall time (target <= {TARGET:g}x), "

@@ -490,12 +490,21 @@ class DQN:
         """``(M, S)`` greedy action of every learner in every state."""
         return self.online.all_q_values().argmax(dim=-1).numpy()
 
+    def score_policies(self, policies) -> list:
+        """The exact :class:`portdock.evaluation.Score` of each policy (``(M, S)``, one per learner).
+
+        All in one evaluation (:meth:`Scorer.many`); a stand-in ``scorer`` that is a plain
+        function of one policy (benchmarks time it so) is called once per policy.
+        """
+        many = getattr(self.scorer, "many", None)
+        return many(policies) if many is not None else [self.scorer(p) for p in policies]
+
     def evaluate(self, sps: float) -> None:
         """Score every learner's greedy policy exactly and append to its history."""
         q_all = self.online.all_q_values().numpy()
         starts = self.env.model.start_states()
-        for m, h in enumerate(self.histories):
-            s = self.scorer(q_all[m].argmax(axis=-1))
+        scores = self.score_policies(q_all.argmax(axis=-1))
+        for m, (h, s) in enumerate(zip(self.histories, scores)):
             h["eval/step"].append(self.step)
             h["eval/updates"].append(self.updates)
             h["eval/seconds"].append(round(self.seconds, 3))

@@ -73,7 +73,18 @@ class Scorer:
 
     def __call__(self, policy) -> Score:
         """Exact score of a deterministic ``(S,)`` or stochastic ``(S, 4)`` policy."""
-        stats = planning.policy_statistics(self.env, policy, 1.0, self.horizon)
+        return self._score(planning.policy_statistics(self.env, policy, 1.0, self.horizon))
+
+    def many(self, policies) -> list[Score]:
+        """The scores of several policies (``(M, S)``, say one per learner), in one evaluation.
+
+        Equal, to the bit, to ``[self(p) for p in policies]``
+        (:func:`portdock.planning.policy_statistics_many`), and several times faster for
+        the small ports of the book.
+        """
+        return [self._score(s) for s in planning.policy_statistics_many(self.env, policies, 1.0, self.horizon)]
+
+    def _score(self, stats: planning.PolicyStats) -> Score:
         score = (stats.returns - self.g_rand) / (self.g_star - self.g_rand)
         near = bool(np.all(score >= NEAR_OPTIMAL_SCORE) and np.all(stats.success >= self.success_threshold))
         return Score(score, stats.returns, stats.success, near)

@@ -139,7 +139,7 @@ class PBT:
         member's exact score (worse start) and near-optimal flag at that moment, so the
         ranking can be checked against the truth (chapter 7).
         """
-        truth = [self.agent.scorer(p) for p in self.agent.greedy_policies()]
+        truth = self.agent.score_policies(self.agent.greedy_policies())
         exact = np.array([t.score.min() for t in truth])
         evals = exact if self.pbt.ranking == "exact" else self.member_evals()  # step 3
         bottom, top = truncation_selection(evals, self.pbt.truncation)

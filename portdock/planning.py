@@ -34,6 +34,7 @@ __all__ = [
     "q_value_iteration",
     "evaluate_policy",
     "policy_statistics",
+    "policy_statistics_many",
     "policy_values",
     "PolicyStats",
     "uniform_policy",
@@ -241,24 +242,44 @@ def _finite_horizon(m: PortModel, pi: np.ndarray, gamma: float, horizon: int,
     value changes by more than ``tol`` (the remaining backups could move it by at most
     ``horizon * tol``). Returns ``(S, 4)``.
     """
-    S = m.n_states
-    p = (m.prob * pi[:, :, None]).reshape(S, -1)  # joint probability of action and outcome
+    return _finite_horizon_many(m, pi[None], gamma, horizon, tol)[0]
+
+
+def _finite_horizon_many(m: PortModel, pis: np.ndarray, gamma: float, horizon: int,
+                         tol: float = 1e-12) -> np.ndarray:
+    """:func:`_finite_horizon` of ``M`` policies ``(M, S, 4)`` at once: ``(M, S, 4)``.
+
+    The ``M`` transition matrices form one block-diagonal sparse matrix, so a backup of
+    all policies is one sparse product (its cost is mostly the call, not the arithmetic).
+    Each policy stops on its own test, as it would alone: once its values change by no
+    more than ``tol``, they are kept as they were then, so every policy's result is, to
+    the bit, what it gets evaluated alone.
+    """
+    M, S = pis.shape[0], m.n_states
+    p = (m.prob[None] * pis[..., None]).reshape(M, S, -1)  # joint probability of action and outcome
     reward = np.stack(
         [m.reward, m.event == DOCKED, m.event == COLLIDED, np.ones_like(m.reward)], axis=-1
     ).reshape(S, -1, 4)
-    r_bar = (p[..., None] * reward).sum(axis=1)  # (S, 4) expected one-step indicators
+    r_bar = (p[..., None] * reward).sum(axis=2).reshape(M * S, 4)  # expected one-step indicators
     alive = p * (~m.terminal).reshape(S, -1)
-    rows = np.repeat(np.arange(S), alive.shape[1])
-    P = sparse.csr_matrix((alive.ravel(), (rows, m.next_state.ravel())), shape=(S, S))
+    rows = np.repeat(np.arange(M * S), alive.shape[2])
+    cols = (m.next_state.reshape(S, -1)[None] + S * np.arange(M)[:, None, None]).ravel()
+    P = sparse.csr_matrix((alive.ravel(), (rows, cols)), shape=(M * S, M * S))
     P.eliminate_zeros()
     discount = np.array([gamma, 1.0, 1.0, 1.0])
-    v = np.zeros((S, 4))
+    v = np.zeros((M * S, 4))
+    result, done = np.zeros((M, S, 4)), np.zeros(M, dtype=bool)
     for _ in range(horizon):
         v_new = r_bar + discount * (P @ v)
-        if np.max(np.abs(v_new - v)) <= tol:
-            return v_new
+        change = np.abs(v_new - v).reshape(M, -1).max(axis=1)
+        now = ~done & (change <= tol)
+        result[now] = v_new.reshape(M, S, 4)[now]
+        done |= now
+        if done.all():
+            return result
         v = v_new
-    return v
+    result[~done] = v.reshape(M, S, 4)[~done]
+    return result
 
 
 def policy_values(env, policy, gamma: float = 1.0, horizon: int | None = None) -> np.ndarray:
@@ -274,6 +295,16 @@ def policy_statistics(env, policy, gamma: float = 1.0, horizon: int | None = Non
     pi = _as_distribution(m, policy)
     v = _finite_horizon(m, pi, _check_gamma(gamma), _horizon(env, horizon))[m.start_states()]
     return PolicyStats(v[:, 0], v[:, 1], v[:, 2], v[:, 3])
+
+
+def policy_statistics_many(env, policies, gamma: float = 1.0, horizon: int | None = None) -> list[PolicyStats]:
+    """:func:`policy_statistics` of each of ``policies`` (``(M, S)`` actions, or a list of
+    policies of any accepted form), evaluated together: equal, to the bit, to evaluating
+    them one by one, and several times faster for many small policies."""
+    m = _model(env)
+    pis = np.stack([_as_distribution(m, p) for p in policies])
+    v = _finite_horizon_many(m, pis, _check_gamma(gamma), _horizon(env, horizon))[:, m.start_states()]
+    return [PolicyStats(x[:, 0], x[:, 1], x[:, 2], x[:, 3]) for x in v]
 
 
 def evaluate_policy(env, policy, gamma: float = 1.0, horizon: int | None = None) -> np.ndarray:

@@ -16,6 +16,7 @@ from portdock.planning import (
     nominal_path,
     path_cost,
     policy_statistics,
+    policy_statistics_many,
     policy_values,
     q_value_iteration,
     rollout,
@@ -319,3 +320,24 @@ def test_bad_horizon_and_env_raise(small_port):
         uniform_policy(small_port)
     with pytest.raises(ValueError, match="deterministic policy"):
         nominal_path(env, uniform_policy(env))
+
+
+def test_many_policies_evaluated_together_equal_each_alone_to_the_bit():
+    pm = maps.generate(8, 20, 28)
+    env = PortDockingEnv(pm, wind="high", wind_seed=5)
+    rng = np.random.default_rng(0)
+    # policies that converge after very different numbers of backups: the optimum, a
+    # random deterministic one (which loops until the time limit) and the uniform one
+    policies = [value_iteration(env, gamma=0.95)[1], rng.integers(0, 4, env.model.n_states),
+                uniform_policy(env), value_iteration(env, gamma=0.99)[1]]
+    together = policy_statistics_many(env, policies, horizon=200)
+    for policy, stats in zip(policies, together):
+        alone = policy_statistics(env, policy, horizon=200)
+        for a, b in zip(alone, stats):
+            np.testing.assert_array_equal(a, b)
+    from portdock.evaluation import Scorer
+
+    scorer = Scorer(env)
+    deterministic = [policies[0], policies[1], policies[3]]
+    assert [s.score.tolist() for s in scorer.many(np.stack(deterministic))] == \
+        [scorer(p).score.tolist() for p in deterministic]
