@@ -267,16 +267,22 @@ def _finite_horizon_many(m: PortModel, pis: np.ndarray, gamma: float, horizon: i
     P = sparse.csr_matrix((alive.ravel(), (rows, cols)), shape=(M * S, M * S))
     P.eliminate_zeros()
     discount = np.array([gamma, 1.0, 1.0, 1.0])
-    v = np.zeros((M * S, 4))
+    v, diff = np.zeros((M * S, 4)), np.empty((M * S, 4))
     result, done = np.zeros((M, S, 4)), np.zeros(M, dtype=bool)
     for _ in range(horizon):
-        v_new = r_bar + discount * (P @ v)
-        change = np.abs(v_new - v).reshape(M, -1).max(axis=1)
+        v_new = P @ v
+        v_new *= discount
+        v_new += r_bar  # V_{t+1} = r_bar + discount * P V_t
+        np.subtract(v_new, v, out=diff)
+        change = np.abs(diff, out=diff).reshape(M, -1).max(axis=1)
+        if change.max() <= tol and not done.any():  # the usual case: all at once
+            return v_new.reshape(M, S, 4)
         now = ~done & (change <= tol)
-        result[now] = v_new.reshape(M, S, 4)[now]
-        done |= now
-        if done.all():
-            return result
+        if now.any():
+            result[now] = v_new.reshape(M, S, 4)[now]
+            done |= now
+            if done.all():
+                return result
         v = v_new
     result[~done] = v.reshape(M, S, 4)[~done]
     return result
