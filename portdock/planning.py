@@ -274,9 +274,13 @@ def _finite_horizon_many(m: PortModel, pis: np.ndarray, gamma: float, horizon: i
         v_new *= discount
         v_new += r_bar  # V_{t+1} = r_bar + discount * P V_t
         np.subtract(v_new, v, out=diff)
-        change = np.abs(diff, out=diff).reshape(M, -1).max(axis=1)
-        if change.max() <= tol and not done.any():  # the usual case: all at once
-            return v_new.reshape(M, S, 4)
+        np.abs(diff, out=diff)
+        if M == 1:  # one policy: one test
+            if diff.max() <= tol:
+                return v_new.reshape(1, S, 4)
+            v = v_new
+            continue
+        change = diff.reshape(M, -1).max(axis=1)
         now = ~done & (change <= tol)
         if now.any():
             result[now] = v_new.reshape(M, S, 4)[now]
@@ -303,13 +307,27 @@ def policy_statistics(env, policy, gamma: float = 1.0, horizon: int | None = Non
     return PolicyStats(v[:, 0], v[:, 1], v[:, 2], v[:, 3])
 
 
+#: :func:`policy_statistics_many` evaluates policies in groups of about this many states
+#: in all (a speed knob with no effect on results): a backup of a small port costs mostly
+#: its call, which a group shares, while on a large one a group would only wait for its
+#: slowest member
+GROUP_STATES = 4096
+
+
 def policy_statistics_many(env, policies, gamma: float = 1.0, horizon: int | None = None) -> list[PolicyStats]:
     """:func:`policy_statistics` of each of ``policies`` (``(M, S)`` actions, or a list of
-    policies of any accepted form), evaluated together: equal, to the bit, to evaluating
-    them one by one, and several times faster for many small policies."""
+    policies of any accepted form): equal, to the bit, to evaluating them one by one.
+
+    Policies of a small port are evaluated together, :data:`GROUP_STATES` states at a
+    time, which is several times faster than one by one (the book's training harbour has
+    216 states, so up to 18 policies share each backup).
+    """
     m = _model(env)
+    gamma, horizon = _check_gamma(gamma), _horizon(env, horizon)
     pis = np.stack([_as_distribution(m, p) for p in policies])
-    v = _finite_horizon_many(m, pis, _check_gamma(gamma), _horizon(env, horizon))[:, m.start_states()]
+    group = max(1, GROUP_STATES // m.n_states)
+    v = np.concatenate([_finite_horizon_many(m, pis[i:i + group], gamma, horizon)
+                        for i in range(0, len(pis), group)])[:, m.start_states()]
     return [PolicyStats(x[:, 0], x[:, 1], x[:, 2], x[:, 3]) for x in v]
 
 

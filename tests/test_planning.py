@@ -322,7 +322,9 @@ def test_bad_horizon_and_env_raise(small_port):
         nominal_path(env, uniform_policy(env))
 
 
-def test_many_policies_evaluated_together_equal_each_alone_to_the_bit():
+@pytest.mark.parametrize("group_states", [1, 1200, 10**6])  # 560 states each: one by one, in pairs, all four
+def test_many_policies_evaluated_together_equal_each_alone_to_the_bit(group_states, monkeypatch):
+    monkeypatch.setattr(portdock.planning, "GROUP_STATES", group_states)
     pm = maps.generate(8, 20, 28)
     env = PortDockingEnv(pm, wind="high", wind_seed=5)
     rng = np.random.default_rng(0)
