@@ -36,10 +36,13 @@ def task_fingerprint(model: PortModel) -> str:
     return h.hexdigest()[:16]
 
 
-def _umask() -> int:
-    mask = os.umask(0)
+def _read_umask() -> int:
+    mask = os.umask(0)  # the only way to read it is to set it, so do it once, at import
     os.umask(mask)
     return mask
+
+
+_UMASK = _read_umask()
 
 
 def _atomic(path: Path, write, check=None) -> Path:
@@ -56,7 +59,7 @@ def _atomic(path: Path, write, check=None) -> Path:
             write(f)
             f.flush()
             os.fsync(f.fileno())
-        os.chmod(tmp, 0o666 & ~_umask())  # mkstemp makes it private; give it a normal file's mode
+        os.chmod(tmp, 0o666 & ~_UMASK)  # mkstemp makes it private; give it a normal file's mode
         if check is not None:
             check(tmp)
         os.replace(tmp, path)

@@ -525,9 +525,10 @@ class DQN:
             checkpoint_path=None, checkpoint_every: int | None = None, callback=None) -> list[dict]:
         """Train until ``until`` env steps per learner (default ``total_steps``).
 
-        Evaluates every ``eval_every`` steps, and once more at the end of the budget
-        (``total_steps``) if it ends between two evaluations, so the last entry of each
-        history scores the final weights; with ``stop_when_near_optimal`` stops once
+        Evaluates every ``eval_every`` steps, and once more when a run ends at or past the
+        budget (``total_steps``) between two evaluations, so the last entry of each history
+        scores the final weights (a run extended past the budget later keeps that entry);
+        with ``stop_when_near_optimal`` stops once
         every learner counts as near-optimal (:func:`first_near_optimal`). With
         ``checkpoint_path`` saves a checkpoint every ``checkpoint_every`` steps and at the
         end. ``callback(agent)`` runs after every iteration (Population Based Training

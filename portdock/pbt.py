@@ -116,7 +116,7 @@ class PBT:
         from the worse of the map's starts.
         """
         if self.pbt.ranking == "exact":
-            return np.array([self.agent.scorer(p).score.min() for p in self.agent.greedy_policies()])
+            return np.array([s.score.min() for s in self.agent.score_policies(self.agent.greedy_policies())])
         n = self.pbt.eval_episodes
         out = []
         for h in self.agent.histories:

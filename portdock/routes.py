@@ -275,7 +275,7 @@ class _LandIndex:
 def _points(route_points, who: str) -> np.ndarray:
     """``(N, 2)`` float points, or a clear error for an empty or ill-shaped input."""
     q = np.asarray(route_points, dtype=np.float64)
-    if q.size == 0 or q.shape[-1] != 2 or q.ndim != 2:
+    if q.ndim != 2 or q.shape[1] != 2 or q.size == 0:
         raise ValueError(f"{who} needs a non-empty (N, 2) array of [row, col] points, got shape {q.shape}")
     if not np.isfinite(q).all():
         raise ValueError(f"{who}: the points must be finite numbers")

@@ -28,11 +28,18 @@ def test_plan_writes_the_documented_json_and_a_figure(tmp_path):
     assert data["policy_return"] <= data["optimal_return"] + 1e-9
 
 
-def test_plan_refuses_a_figure_name_it_cannot_write_before_training(tmp_path, capsys):
-    assert main(["plan", "--map", "training", "--steps", "100000", "--out", str(tmp_path / "route")]) == 2
+def test_plan_refuses_a_figure_name_it_cannot_write_before_training(tmp_path, capsys, monkeypatch):
+    from portdock.dqn import DQN
+
+    def no_training(*args, **kwargs):
+        raise AssertionError("trained before the --out name was checked")
+
+    monkeypatch.setattr(DQN, "__init__", no_training)
+    assert main(["plan", "--map", "training", "--steps", "100000", "--out", str(tmp_path / "route"),
+                 "--json", str(tmp_path / "route.json")]) == 2
     err = capsys.readouterr().err
-    assert "--out" in err and ".png" in err and "env steps" not in err  # refused before any training
-    assert list(tmp_path.iterdir()) == []
+    assert "--out" in err and ".png" in err and len(err.strip().splitlines()) == 1
+    assert list(tmp_path.iterdir()) == []  # neither the figure nor the summary was written
 
 
 def test_config_file_with_wrong_values_is_one_clear_error(tmp_path, capsys):
