@@ -189,6 +189,9 @@ def test_plan_route_on_generated_ports_never_touches_land():
             assert report.clearance >= 0.5 - 1e-9
             assert tuple(route.points[0]) == start and tuple(route.points[-1]) == pm.goal
             levels.append(report.level)
+            if seed < 4:  # and, independently of the package's geometry, by brute force
+                exact, brute = clearance(route.points, pm.land).cells, brute_clearance(route.points, pm.land, 100)
+                assert exact - 1e-9 <= brute <= exact + 0.02, (seed, start, exact, brute)
     assert levels.count(4) < len(levels) // 10  # the bare polyline is a rare last resort
 
 
