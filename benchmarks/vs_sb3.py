@@ -30,13 +30,13 @@ other programs on the cores). Torch runs on ``--threads`` threads for both (defa
 SB3 is not a dependency of portdock. Install it into a throwaway venv that sees the
 project's packages (see ``requirements-bench.txt``)::
 
-    python3 -m venv /tmp/benchvenv
+    python3 -m venv .venv-bench
     echo "$PWD/.venv/lib/python3.11/site-packages" \\
-        > /tmp/benchvenv/lib/python3.11/site-packages/zz_portdock.pth
-    /tmp/benchvenv/bin/pip install -r requirements-bench.txt
-    /tmp/benchvenv/bin/python benchmarks/vs_sb3.py            # 5 seeds, training harbour
-    /tmp/benchvenv/bin/python benchmarks/vs_sb3.py --quick    # 1 seed
-    /tmp/benchvenv/bin/python benchmarks/vs_sb3.py --port bundled --max-steps 200000
+        > .venv-bench/lib/python3.11/site-packages/zz_portdock.pth
+    .venv-bench/bin/pip install -r requirements-bench.txt
+    .venv-bench/bin/python benchmarks/vs_sb3.py            # 5 seeds, training harbour
+    .venv-bench/bin/python benchmarks/vs_sb3.py --quick    # 1 seed
+    .venv-bench/bin/python benchmarks/vs_sb3.py --port bundled --max-steps 200000
 
 Nothing is asserted, since timings depend on the machine.
 """
@@ -68,11 +68,11 @@ TARGET_SPEEDUP = 5.0  # ours vs SB3, wall clock to near-optimal (the target set;
 INSTALL = """stable-baselines3 is not installed in this interpreter ({exe}). It is kept out of the
 project's .venv; install it into a throwaway venv that sees the project's packages:
 
-    python3 -m venv /tmp/benchvenv
+    python3 -m venv .venv-bench
     echo "$PWD/.venv/lib/python3.11/site-packages" \\
-        > /tmp/benchvenv/lib/python3.11/site-packages/zz_portdock.pth
-    /tmp/benchvenv/bin/pip install -r requirements-bench.txt
-    /tmp/benchvenv/bin/python benchmarks/vs_sb3.py
+        > .venv-bench/lib/python3.11/site-packages/zz_portdock.pth
+    .venv-bench/bin/pip install -r requirements-bench.txt
+    .venv-bench/bin/python benchmarks/vs_sb3.py
 """
 
 
