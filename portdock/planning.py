@@ -198,15 +198,26 @@ def uniform_policy(env) -> np.ndarray:
     return np.full((_model(env).n_states, 4), 0.25)
 
 
+def _deterministic(policy, model, who: str) -> np.ndarray:
+    """``policy`` as ``(S,)`` integer actions, or a clear error (a stochastic ``(S, A)`` one, say)."""
+    acts = np.asarray(policy)
+    if acts.shape == model.shape:  # an (H, W) grid of actions, as evaluate_policy accepts
+        acts = acts.reshape(-1)
+    if acts.shape != (model.n_states,) or not np.issubdtype(acts.dtype, np.integer):
+        raise ValueError(f"{who} needs a deterministic policy, {model.n_states} integer actions (one per "
+                         f"state); got an array of shape {acts.shape} and dtype {acts.dtype}")
+    if acts.size and (acts.min() < 0 or acts.max() >= 4):
+        raise ValueError(f"{who}: a policy's actions must be 0..3 ({', '.join(ACTION_NAMES)}), "
+                         f"got [{acts.min()}, {acts.max()}]")
+    return acts
+
+
 def _as_distribution(m: PortModel, policy) -> np.ndarray:
     """A policy as ``(S, 4)`` action probabilities, with clear errors on bad input."""
     policy = np.asarray(policy)
     S = m.n_states
     if policy.shape == (S,) or policy.shape == m.shape:
-        acts = policy.reshape(S)
-        if not np.issubdtype(acts.dtype, np.integer) or acts.min() < 0 or acts.max() > 3:
-            raise ValueError("a deterministic policy holds one action 0..3 per state")
-        return np.eye(4)[acts]
+        return np.eye(4)[_deterministic(policy, m, "evaluating one action per state")]
     if policy.shape == (S, 4) or policy.shape == m.shape + (4,):
         pi = policy.reshape(S, 4).astype(np.float64)
         water = ~m.port_map.land.ravel()
@@ -349,19 +360,6 @@ def evaluate_policy(env, policy, gamma: float = 1.0, horizon: int | None = None)
 
 
 # -- paths of a policy ---------------------------------------------------------------
-def _deterministic(policy, model, who: str) -> np.ndarray:
-    """``policy`` as ``(S,)`` integer actions, or a clear error (a stochastic ``(S, A)`` one, say)."""
-    acts = np.asarray(policy)
-    if acts.shape == model.shape:  # an (H, W) grid of actions, as evaluate_policy accepts
-        acts = acts.reshape(-1)
-    if acts.shape != (model.n_states,) or not np.issubdtype(acts.dtype, np.integer):
-        raise ValueError(f"{who} needs a deterministic policy: {model.n_states} integer actions, one per "
-                         f"state; got an array of shape {acts.shape} and dtype {acts.dtype}")
-    if acts.size and (acts.min() < 0 or acts.max() >= 4):
-        raise ValueError(f"{who}: actions must be 0..3 ({', '.join(ACTION_NAMES)}), got [{acts.min()}, {acts.max()}]")
-    return acts
-
-
 def nominal_path(env, policy, start=None, max_steps: int | None = None) -> list[tuple[int, int]]:
     """The path a deterministic policy takes when the wind happens not to push (k = 0).
 
