@@ -82,8 +82,7 @@ class TimedScorer:
     """A :class:`Scorer` that notes the clock and the verdict at every call.
 
     ``marks[i]`` is ``(wall, cpu, eval_wall, eval_cpu)`` at the end of call ``i``: seconds
-    since :meth:`start` and the part of them spent in this scorer; ``hits[i]`` says
-    whether the policy was near-optimal.
+    since :meth:`start` and the part of them spent in this scorer.
     """
 
     def __init__(self, scorer: Scorer):
@@ -93,7 +92,7 @@ class TimedScorer:
     def start(self) -> None:
         self.w0, self.c0 = time.perf_counter(), time.process_time()
         self.eval_wall = self.eval_cpu = 0.0
-        self.marks, self.hits = [], []
+        self.marks = []
 
     def __call__(self, policy):
         w, c = time.perf_counter(), time.process_time()
@@ -102,7 +101,6 @@ class TimedScorer:
         self.eval_wall += w1 - w
         self.eval_cpu += c1 - c
         self.marks.append((w1 - self.w0, c1 - self.c0, self.eval_wall, self.eval_cpu))
-        self.hits.append(result.near_optimal)
         return result
 
 
@@ -135,7 +133,7 @@ def run_q_learning(env, scorer: Scorer, seed: int, budget: int, eval_every: int)
     steps = h["eval/step"].tolist()
     updates = [s // cfg.n_envs for s in steps]  # one batched table update per step of the 128 episodes
     train = [m[0] - m[2] for m in timed.marks]  # wall clock minus the evaluations so far
-    return outcome(steps, updates, h["eval/score"], timed.hits, timed.marks, train, steps[-1])
+    return outcome(steps, updates, h["eval/score"], h["eval/near_optimal"].tolist(), timed.marks, train, steps[-1])
 
 
 def dqn_config(learner: str, budget: int, eval_every: int, overrides: dict) -> DQNConfig:

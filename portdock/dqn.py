@@ -464,12 +464,14 @@ class DQN:
         cfg = self.config
         B, delta = cfg.batch_size, cfg.huber_delta
         s = self.replay.sample(B, self.beta())  # lines 8-9: (M, B) arrays, row m from learner m's memory
-        # one forward pass of the online net through the sampled states and their successors
-        outputs = self.net.forward(np.concatenate([s.obs, s.next_obs], axis=1))
+        # one forward pass of the online net through the sampled states, and through their
+        # successors too where the target needs the online net there (eq. 4, or eq. 2)
+        online_next = cfg.double or not cfg.target_network
+        outputs = self.net.forward(np.concatenate([s.obs, s.next_obs], axis=1) if online_next else s.obs)
         q_all = outputs[-1]
         batch = np.arange(B)
         q = q_all[self._rows, batch, s.actions]  # Q(s_j, a_j), (M, B)
-        y = self.td_targets(s.rewards, s.next_obs, s.terminated, q_all[:, B:])  # line 10
+        y = self.td_targets(s.rewards, s.next_obs, s.terminated, q_all[:, B:] if online_next else None)  # line 10
         td = q - y
         grad_q = np.zeros((self.members, B, q_all.shape[-1]), dtype=np.float32)
         grad_q[self._rows, batch, s.actions] = s.weights * np.clip(td, -delta, delta) / B  # importance-weighted

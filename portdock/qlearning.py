@@ -175,11 +175,9 @@ def train_q_learning(env, config: QLearningConfig = QLearningConfig(), seed: int
     n_iters = -(-cfg.total_steps // n)
     bar = tqdm(total=n_iters * n, disable=not progress, desc="Q-learning", unit="step")
 
-    run = [0]  # near-optimal evaluations in a row
-
     def evaluate():
+        """Score the greedy policy; True once the run counts as near-optimal (3 in a row)."""
         result = scorer(greedy_policy(q))
-        run[0] = run[0] + 1 if result.near_optimal else 0
         hist["eval/step"].append(step)
         hist["eval/score"].append(result.score)
         hist["eval/success"].append(result.success)
@@ -187,7 +185,7 @@ def train_q_learning(env, config: QLearningConfig = QLearningConfig(), seed: int
         hist["charts/epsilon"].append(epsilon(step))
         hist["charts/SPS"].append(step / max(time.perf_counter() - start_time, 1e-9))
         bar.set_postfix(score=np.round(result.score, 3).tolist(), refresh=False)
-        return run[0] >= CONSECUTIVE
+        return first_near_optimal(hist, CONSECUTIVE) is not None
 
     for _ in range(n_iters):
         if step >= next_eval:

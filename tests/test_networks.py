@@ -6,7 +6,7 @@ import torch.nn.functional as F
 
 from portdock import PortDockingEnv, maps
 from portdock.dqn import DQN, book_config
-from portdock.networks import NumpyQNetwork, StackedAdam, StackedQNetwork
+from portdock.networks import NumpyQNetwork, StackedAdam, StackedQNetwork, clip_grad_norm_per_member
 
 
 def _network(members=3, hidden=(16, 8), n_states=40, dim=7, seed=0):
@@ -38,10 +38,11 @@ def test_numpy_backward_is_autograds_gradient():
 
 
 def test_stacked_adam_is_torch_adam_with_a_rate_per_member():
-    rates = [1e-2, 3e-3]
-    net = _network(members=2, hidden=(6,))
-    refs = [[p[m].detach().clone().requires_grad_(True) for p in net.parameters()] for m in range(2)]
-    torch_opts = [torch.optim.Adam(refs[m], lr=rates[m]) for m in range(2)]
+    rates = [1e-2, 3e-3, 1e-2]  # members 0 and 2 share a rate, so they share one fused call
+    M = len(rates)
+    net = _network(members=M, hidden=(6,))
+    refs = [[p[m].detach().clone().requires_grad_(True) for p in net.parameters()] for m in range(M)]
+    torch_opts = [torch.optim.Adam(refs[m], lr=rates[m]) for m in range(M)]
     ours = StackedAdam(net.parameters(), lr=rates)
     gen = torch.Generator().manual_seed(0)
     for _ in range(5):
@@ -49,11 +50,11 @@ def test_stacked_adam_is_torch_adam_with_a_rate_per_member():
         for p, g in zip(net.parameters(), grads):
             p.grad = g.clone()
         ours.step()
-        for m in range(2):
+        for m in range(M):
             for r, g in zip(refs[m], grads):
                 r.grad = g[m].clone()
             torch_opts[m].step()
-    for m in range(2):
+    for m in range(M):
         for p, r in zip(net.parameters(), refs[m]):
             np.testing.assert_allclose(p[m].detach().numpy(), r.detach().numpy(), rtol=1e-5, atol=1e-6)
 
@@ -75,7 +76,7 @@ def test_dqn_update_is_the_autograd_update():
     loss = (torch.from_numpy(s.weights) * F.huber_loss(q, y, reduction="none", delta=cfg.huber_delta)).mean(1)
     ref.optimizer.zero_grad()
     loss.sum().backward()
-    norms = ref.optimizer.clip_grad_norm_(cfg.max_grad_norm)
+    norms = clip_grad_norm_per_member(ref.online.parameters(), cfg.max_grad_norm)  # torch's own arithmetic
     assert (norms > cfg.max_grad_norm).all()  # the clipping was exercised
     ref.optimizer.step()
     ref.replay.update_priorities(s.indices, (y - q).abs().detach().numpy())
@@ -98,7 +99,7 @@ def test_dqn_update_without_target_network_or_double_matches_too():
         loss = (torch.from_numpy(s.weights) * F.huber_loss(q, y, reduction="none")).mean(1)
         ref.optimizer.zero_grad()
         loss.sum().backward()
-        ref.optimizer.clip_grad_norm_(cfg.max_grad_norm)
+        clip_grad_norm_per_member(ref.online.parameters(), cfg.max_grad_norm)
         ref.optimizer.step()
         np.testing.assert_allclose(hand.optimizer.flat.numpy(), ref.optimizer.flat.numpy(), rtol=1e-5, atol=1e-6,
                                    err_msg=str(changes))
