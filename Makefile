@@ -17,12 +17,21 @@ $(STAMP): requirements.txt pyproject.toml
 book: $(STAMP)
 	OMP_NUM_THREADS=1 $(BIN)/jupyter-book build . -W --keep-going
 
+## Seconds any one unit test may take (pytest-timeout). Each notebook is one test with its
+## own limit, three times its recorded fast-budget time (tests/conftest.py,
+## NOTEBOOK_SECONDS), so a hung kernel fails in minutes with the notebook's name; the
+## per-cell limit only backs that up. `--durations` prints the slowest tests of every run,
+## to refresh those times.
+TEST_TIMEOUT ?= 300
+CELL_TIMEOUT ?= 1800
+
 ## test: unit tests, then every notebook through nbmake in the fast budget
 test: $(STAMP)
-	PORTDOCK_FAST=1 OMP_NUM_THREADS=1 $(BIN)/python -m pytest tests book --nbmake --nbmake-timeout=600 -q
+	PORTDOCK_FAST=1 OMP_NUM_THREADS=1 $(BIN)/python -m pytest tests book --nbmake \
+		--nbmake-timeout=$(CELL_TIMEOUT) --timeout=$(TEST_TIMEOUT) --durations=12 -q
 
 unit: $(STAMP)
-	$(BIN)/python -m pytest tests -q
+	OMP_NUM_THREADS=1 $(BIN)/python -m pytest tests --timeout=$(TEST_TIMEOUT) -q
 
 benchmarks: $(STAMP)
 	$(BIN)/python benchmarks/env_throughput.py

@@ -9,15 +9,24 @@ The package behind the book. The port world (chapter 1):
   :mod:`portdock.model` and the batched :class:`BatchedPortEnv`,
 - :mod:`portdock.planning` (A*, value iteration, exact policy evaluation) and
   :mod:`portdock.plotting`.
+
+numpy's BLAS and torch run on one thread unless ``PORTDOCK_THREADS`` (or
+``OMP_NUM_THREADS``) asks for more: see :mod:`portdock.threads`.
 """
 
-import gymnasium as _gym
+from . import threads as _threads
 
-from .env import DEFAULT_MAX_EPISODE_STEPS, ENV_ID, PortDockingEnv
-from .maps import NoWaterRouteError, PortMap, PortMapError
-from .model import PortModel, Rewards
-from .vector import BatchedPortEnv
-from .wind import WindField
+# before numpy and torch load: one thread unless PORTDOCK_THREADS / OMP_NUM_THREADS say
+# otherwise (small matrix products stall on a busy machine when split; see portdock.threads)
+_threads.configure()
+
+import gymnasium as _gym  # noqa: E402
+
+from .env import DEFAULT_MAX_EPISODE_STEPS, ENV_ID, PortDockingEnv  # noqa: E402
+from .maps import NoWaterRouteError, PortMap, PortMapError  # noqa: E402
+from .model import PortModel, Rewards  # noqa: E402
+from .vector import BatchedPortEnv  # noqa: E402
+from .wind import WindField  # noqa: E402
 
 __all__ = [
     "PortMap",

@@ -13,7 +13,7 @@ from pathlib import Path
 
 import numpy as np
 
-__all__ = ["read_grayscale", "to_grayscale", "otsu_threshold", "binarize", "block_grid"]
+__all__ = ["read_grayscale", "image_size", "to_grayscale", "otsu_threshold", "binarize", "block_grid"]
 
 
 def to_grayscale(image: np.ndarray) -> np.ndarray:
@@ -56,7 +56,7 @@ def read_grayscale(path: str | Path) -> np.ndarray:
     if not path.is_file():
         raise FileNotFoundError(f"no image file at {path}")
     try:
-        with Image.open(path) as img:
+        with _open(path) as img:
             if img.mode.startswith("I;16"):  # 16-bit gray: RGB conversion would clip it at 255
                 return np.asarray(img, dtype=np.float64) * (255.0 / 65535.0)
             if img.mode in ("I", "F"):  # 32-bit integer or float gray: its own range to [0, 255]
@@ -66,9 +66,43 @@ def read_grayscale(path: str | Path) -> np.ndarray:
                 span = gray.max() - gray.min()
                 return (gray - gray.min()) * (255.0 / span if span > 0 else 0.0)
             rgb = np.asarray(img.convert("RGB"))
-    except UnidentifiedImageError as err:
-        raise ValueError(f"{path} is not an image Pillow can read: {err}") from None
+    except (OSError, SyntaxError, Image.DecompressionBombError) as err:
+        # Pillow decodes lazily: a truncated or damaged file fails here, not in open()
+        raise ValueError(f"{path} is a damaged or truncated image ({_message(err)}); export it again") from None
     return to_grayscale(rgb)
+
+
+def _message(err: BaseException) -> str:
+    lines = str(err).strip().splitlines()
+    return lines[0][:200] if lines else type(err).__name__
+
+
+def _open(path: Path):
+    """``PIL.Image.open`` with errors that name the file and say what is wrong."""
+    from PIL import Image, UnidentifiedImageError
+
+    try:
+        return Image.open(path)
+    except UnidentifiedImageError:
+        raise ValueError(f"{path} is not an image Pillow can read (PNG, JPEG, BMP, TIFF, ...)") from None
+    except Image.DecompressionBombError as err:
+        raise ValueError(f"{path} is too large to decode safely ({_message(err)}); shrink the image") from None
+    except (OSError, SyntaxError) as err:
+        raise ValueError(f"{path} cannot be read as an image ({_message(err)})") from None
+
+
+def image_size(path: str | Path) -> tuple[int, int]:
+    """``(height, width)`` in pixels of an image file, read from its header alone.
+
+    Cheap for any size of image (no pixel is decoded), so a caller can check what a grid
+    of the image would cost before reading it.
+    """
+    path = Path(path)
+    if not path.is_file():
+        raise FileNotFoundError(f"no image file at {path}")
+    with _open(path) as img:
+        width, height = img.size
+    return int(height), int(width)
 
 
 def otsu_threshold(gray: np.ndarray, bins: int = 256) -> float:

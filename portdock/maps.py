@@ -127,14 +127,17 @@ class PortMap:
         """Parse a map drawn in text: ``#`` land, ``.`` water, ``S`` a start, ``G`` the goal.
 
         Leading and trailing blank lines are ignored; all rows must have the same length.
+        A leading byte-order mark (as some editors write) is ignored.
         """
-        rows = [line.strip() for line in text.strip("\n").splitlines()]
+        rows = [line.strip() for line in text.lstrip("\ufeff").strip("\n").splitlines()]
         rows = [r for r in rows if r]
         if not rows:
             raise PortMapError("the ASCII map is empty")
         widths = {len(r) for r in rows}
         if len(widths) != 1:
-            raise PortMapError(f"ASCII map rows differ in length: {sorted(widths)}")
+            bad = next(i for i, r in enumerate(rows) if len(r) != len(rows[0]))
+            raise PortMapError(f"ASCII map rows differ in length: {sorted(widths)} characters (row {bad} has "
+                               f"{len(rows[bad])}, row 0 has {len(rows[0])}); every row must be as wide as the map")
         grid = np.array([list(r) for r in rows])
         unknown = sorted(str(ch) for ch in set(grid.ravel().tolist()) - set("#.SG"))
         if unknown:
@@ -147,6 +150,34 @@ class PortMap:
             raise PortMapError(f"the ASCII map needs exactly one 'G', found {len(goals)}")
         starts = [(int(r), int(c)) for r, c in zip(*np.nonzero(grid == "S"))]
         return cls(grid == "#", starts, tuple(int(v) for v in goals[0]), cell_size, name)
+
+    @classmethod
+    def from_ascii_file(cls, path, *, cell_size=None, name=None) -> "PortMap":
+        """Read a map file in the text format of :meth:`from_ascii` (UTF-8, a BOM allowed).
+
+        Every error names the file: one that cannot be read, is not UTF-8 text, or does
+        not hold a valid map.
+        """
+        path = Path(path)
+        try:
+            data = path.read_bytes()
+        except OSError as err:
+            raise PortMapError(f"cannot read the map file {path}: {err.strerror or err}") from None
+        if data[:2] in (b"\xff\xfe", b"\xfe\xff"):
+            raise PortMapError(f"{path} is UTF-16 text; save the map as UTF-8 text")
+        try:
+            text = data.decode("utf-8-sig")
+        except UnicodeDecodeError as err:
+            raise PortMapError(
+                f"{path} is not UTF-8 text (byte 0x{data[err.start]:02x} at offset {err.start}); an ASCII map "
+                "holds only '#', '.', 'S' and 'G' — save it as UTF-8 text, or give an image file a "
+                "picture's suffix (.png, .jpg, ...)") from None
+        try:
+            return cls.from_ascii(text, cell_size=cell_size, name=path.stem if name is None else name)
+        except NoWaterRouteError as err:
+            raise NoWaterRouteError(f"{path}: {err}") from None
+        except PortMapError as err:
+            raise PortMapError(f"{path}: {err}") from None
 
     @classmethod
     def from_image(

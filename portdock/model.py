@@ -58,6 +58,19 @@ class Rewards:
     layer_penalty: float = 0.5
     """cost of entering the innermost expansion layer; outer layers cost less"""
 
+    def __post_init__(self):
+        # NaN or an infinite reward would make value iteration run its full budget and fail
+        # (NaN compares false with every tolerance); a negative layer penalty would pay the
+        # vessel for skirting land, which no expansion layer of the paper does
+        for name in ("goal", "step", "collision", "layer_penalty"):
+            value = getattr(self, name)
+            if isinstance(value, bool) or not isinstance(value, (int, float, np.integer, np.floating)) \
+                    or not np.isfinite(value):
+                raise ValueError(f"Rewards.{name} must be a finite number, got {value!r}")
+            object.__setattr__(self, name, float(value))
+        if self.layer_penalty < 0:
+            raise ValueError(f"Rewards.layer_penalty must be >= 0 (a cost), got {self.layer_penalty}")
+
 
 class PortModel:
     """Dynamics, rewards and exact transition tables of one port, wind and expansion.

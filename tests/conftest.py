@@ -1,13 +1,49 @@
-"""Shared helpers for the portdock tests: an independent BFS and small hand-drawn maps."""
+"""Shared helpers for the portdock tests: an independent BFS, small hand-drawn maps, and the
+time limit of each notebook under ``make test``."""
 
 from __future__ import annotations
 
 from collections import deque
+from pathlib import Path
 
 import numpy as np
 import pytest
 
 from portdock import PortDockingEnv, PortMap
+
+
+# -- a time limit per notebook -------------------------------------------------------------
+#: Seconds each notebook took in the fast budget (``PORTDOCK_FAST=1``) through nbmake, from
+#: the ``--durations`` table that ``make test`` prints (a 2-core x86_64 machine shared with
+#: two other jobs). Refresh them from that table when a chapter's budget changes.
+NOTEBOOK_SECONDS = {
+    "00_preface.ipynb": 7, "01_port_grid_world.ipynb": 15, "02_tabular_q_learning.ipynb": 61,
+    "03_dqn.ipynb": 31, "04_double_dqn.ipynb": 26, "05_prioritized_replay.ipynb": 27,
+    "06_dynamic_epsilon.ipynb": 38, "07_population_based_training.ipynb": 40,
+}
+#: A notebook may take this many times its recorded time, and at least NOTEBOOK_MIN_SECONDS,
+#: before pytest-timeout fails it by name: a hung kernel then costs minutes, not the
+#: per-cell limit of 10 minutes (or more, cell after cell).
+NOTEBOOK_FACTOR = 3
+NOTEBOOK_MIN_SECONDS = 120
+#: The limit of a notebook with no recorded time yet (a new or renamed chapter).
+NOTEBOOK_DEFAULT_SECONDS = 600
+
+
+def notebook_timeout(name: str) -> int:
+    """The time limit in seconds of the notebook called ``name`` under ``make test``."""
+    if name not in NOTEBOOK_SECONDS:
+        return NOTEBOOK_DEFAULT_SECONDS
+    return max(NOTEBOOK_MIN_SECONDS, NOTEBOOK_FACTOR * NOTEBOOK_SECONDS[name])
+
+
+def pytest_collection_modifyitems(config, items):
+    """Give each notebook collected by nbmake its own time limit (pytest-timeout's marker);
+    ``--timeout`` on the command line stays the limit of every other test."""
+    for item in items:
+        path = Path(str(item.fspath))
+        if path.suffix == ".ipynb" and item.get_closest_marker("timeout") is None:
+            item.add_marker(pytest.mark.timeout(notebook_timeout(path.name)))
 
 
 def bfs_distances(land: np.ndarray, source) -> np.ndarray:
@@ -39,6 +75,24 @@ S.......
 ........
 .......S
 """
+
+
+def serpentine(length: int, width: int = 20) -> str:
+    """A serpentine channel of rows ``width`` wide: the berth ``length`` steps from the start."""
+    rows, walk, k = [], [], 0
+    while len(walk) <= length:
+        r = len(rows)
+        rows.append(["."] * width)
+        cols = range(width) if k % 2 == 0 else range(width - 1, -1, -1)
+        walk += [(r, c) for c in cols]  # walk[i] is i steps from the start
+        gap = width - 1 if k % 2 == 0 else 0
+        rows.append(["#"] * width)
+        rows[-1][gap] = "."
+        walk.append((r + 1, gap))
+        k += 1
+    rows[0][0] = "S"
+    rows[walk[length][0]][walk[length][1]] = "G"
+    return "\n".join("".join(r) for r in rows)
 
 
 @pytest.fixture

@@ -1,31 +1,51 @@
-"""``python -m portdock``: the JSON summary has its documented fields; bad input exits nonzero."""
+"""``python -m portdock``: the JSON summary has its documented fields, runs resume, warnings
+name their cause, threads are chosen deliberately. Bad input: ``tests/test_bad_input.py``."""
 
 import json
+import os
+import subprocess
+import sys
 
 import pytest
 
 from portdock.cli import main
 
 FIELDS = {"grid_path", "turning_points", "route", "success", "collision_free", "min_clearance",
-          "policy_return", "optimal_return", "env_steps", "seconds"}
+          "policy_return", "optimal_return", "env_steps", "seconds", "max_episode_steps"}
+
+
+#: A basin with a pier: the route to the berth turns around it. Every one of seeds 0-7
+#: learns the exact optimum here within 4 000 env steps (under low wind, expansion 1), so
+#: the outcome does not hang on one training trajectory, which rounding differences
+#: between machines could change.
+PIER = """
+S.........
+..######..
+..........
+.........G
+"""
 
 
 def test_plan_writes_the_documented_json_and_a_figure(tmp_path):
+    port = tmp_path / "pier.txt"
+    port.write_text(PIER)
     out, summary = tmp_path / "route.png", tmp_path / "route.json"
-    code = main(["plan", "--map", "training", "--wind", "low", "--steps", "20000", "--seed", "0",
+    code = main(["plan", "--map", str(port), "--wind", "low", "--expansion", "1", "--steps", "4000", "--seed", "0",
                  "--no-progress", "--json", str(summary), "--out", str(out)])
     data = json.loads(summary.read_text())
     assert FIELDS <= set(data)
     assert out.stat().st_size > 1000
-    assert data["env_steps"] >= 20000
+    assert data["env_steps"] >= 4000
     path = data["grid_path"]
     assert all(abs(a[0] - b[0]) + abs(a[1] - b[1]) == 1 for a, b in zip(path, path[1:]))
-    # seed 0 docks on the training harbour within 20 000 steps (a known outcome of this run)
     assert data["success"] and code == 0
-    assert path[-1] == data["goal"] and path[0] == data["start"]
+    assert data["policy_return"] == pytest.approx(data["optimal_return"], abs=1e-9)  # the optimum
+    assert path[0] == data["start"] == [0, 0] and path[-1] == data["goal"] == [3, 9]
+    assert len(data["turning_points"]) >= 3  # around the pier
     assert data["collision_free"] and data["min_clearance"] >= 0.5 - 1e-9
     assert data["route"][0] == pytest.approx(path[0]) and data["route"][-1] == pytest.approx(path[-1])
-    assert data["policy_return"] <= data["optimal_return"] + 1e-9
+    assert data["max_episode_steps"] == 400
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["pier.txt", "route.json", "route.png"]  # no temporary
 
 
 def test_plan_refuses_a_figure_name_it_cannot_write_before_training(tmp_path, capsys, monkeypatch):
@@ -42,55 +62,21 @@ def test_plan_refuses_a_figure_name_it_cannot_write_before_training(tmp_path, ca
     assert list(tmp_path.iterdir()) == []  # neither the figure nor the summary was written
 
 
-def test_config_file_with_wrong_values_is_one_clear_error(tmp_path, capsys):
-    for fields, message in [({"batch_size": "32"}, "batch_size must be an integer"),
-                            ({"hidden": 5}, "hidden must be a tuple"),
-                            ({"max_grad_norm": -1}, "max_grad_norm must be positive"),
-                            ([1, 2], "one JSON object")]:
-        config = tmp_path / "config.json"
-        config.write_text(json.dumps(fields))
-        code = main(["train", "--map", "training", "--steps", "100", "--no-progress", "--config", str(config),
-                     "--checkpoint-dir", str(tmp_path / "run")])
-        err = capsys.readouterr().err.strip()
-        assert code == 2 and message in err and len(err.splitlines()) == 1
-
-
-def test_an_empty_checkpoint_file_is_a_clear_error(tmp_path, capsys):
-    (tmp_path / "agent.pt").write_bytes(b"")
-    assert main(["train", "--map", "training", "--checkpoint-dir", str(tmp_path), "--resume"]) == 2
-    assert "not a readable checkpoint" in capsys.readouterr().err
-
-
-@pytest.mark.parametrize("argv, message", [
-    (["plan", "--map", "no_such_map.txt"], "no map file"),
-    (["plan", "--wind", "gale", "--steps", "10"], "unknown wind level"),
-    (["plan", "--map", "training", "--start", "0,0", "--steps", "10"], "on land"),
-])
-def test_bad_input_exits_with_status_2_and_one_line(argv, message, capsys):
-    assert main(argv) == 2
-    err = capsys.readouterr().err.strip()
-    assert message in err and len(err.splitlines()) == 1
-
-
-def test_bad_flags_exit_nonzero():
-    for argv in (["plan", "--start", "not-a-cell"], ["plan", "--steps", "0"],
-                 ["train", "--checkpoint-dir", "x", "--checkpoint-every", "-5"]):
-        with pytest.raises(SystemExit) as info:
-            main(argv)
-        assert info.value.code == 2
-    with pytest.raises(SystemExit) as info:
-        main(["fly"])
-    assert info.value.code == 2
-
-
 def test_train_refuses_to_overwrite_and_resumes(tmp_path, capsys):
-    args = ["train", "--map", "training", "--steps", "2000", "--no-progress", "--checkpoint-dir", str(tmp_path)]
+    run = tmp_path / "run"
+    args = ["train", "--map", "training", "--steps", "2000", "--no-progress", "--checkpoint-dir", str(run)]
     assert main(args) == 0
-    assert (tmp_path / "agent.pt").exists()
+    assert (run / "agent.pt").exists()
+    record = json.loads((run / "run.json").read_text())
+    assert record["status"] == "finished" and record["env_steps"] == 2000 and record["seeds"] == [0]
     assert main(args) == 2
     assert "pass --resume" in capsys.readouterr().err
-    assert main(args[:4] + ["4000"] + args[5:] + ["--resume"]) == 0
+    # --seed 0 is the checkpoint's own seed: no contradiction
+    assert main(args[:4] + ["4000"] + args[5:] + ["--resume", "--seed", "0", "--json", str(tmp_path / "s.json")]) == 0
     assert "trained to 4000" in capsys.readouterr().out
+    summary = json.loads((tmp_path / "s.json").read_text())
+    assert summary["env_steps"] == 4000 and summary["status"] == "finished"
+    assert summary == json.loads((run / "run.json").read_text())
 
 
 def test_plan_warns_when_even_the_optimum_does_not_dock(tmp_path, capsys):
@@ -108,13 +94,40 @@ def test_plan_warns_when_even_the_optimum_does_not_dock(tmp_path, capsys):
     assert main(argv + ["--collision", "5"]) == 2
 
 
+def test_the_warning_names_the_episode_limit_when_it_is_the_cause(capsys):
+    """A serpentine channel 30 steps long under high wind: within 32 steps even the optimum
+    docks with probability 0.28 (drift costs steps); four times the limit helps, and the
+    warning says so and names the flag."""
+    from conftest import serpentine
+
+    from portdock import PortDockingEnv, PortMap, planning
+    from portdock.cli import _warn_if_the_optimum_does_not_dock
+    from portdock.evaluation import Scorer
+
+    env = PortDockingEnv(PortMap.from_ascii(serpentine(30, width=8)), wind="high", wind_direction="E",
+                         expansion_depth=0)
+    scorer = Scorer(env, horizon=32)
+    worst = _warn_if_the_optimum_does_not_dock(env, scorer, 32)
+    err = capsys.readouterr().err
+    assert worst == pytest.approx(planning.policy_statistics(env, scorer.optimal_policy, horizon=32).success.min())
+    assert worst < 0.5
+    assert "32-step episode limit" in err and "--max-episode-steps 128" in err
+
+
+def test_max_episode_steps_sets_the_limit_of_scoring(tmp_path):
+    summary = tmp_path / "route.json"
+    main(["plan", "--map", "training", "--steps", "300", "--no-progress", "--max-episode-steps", "50",
+          "--json", str(summary)])
+    assert json.loads(summary.read_text())["max_episode_steps"] == 50
+
+
 def test_the_preset_follows_the_size_of_the_port():
-    from portdock.cli import _config, _task, build_parser
+    from portdock.cli import _config, _load_map, build_parser
     from portdock.dqn import book_config, large_port_config
 
     def config(*argv):
         args = build_parser().parse_args(["plan", *argv])
-        return _config(args, _task(args))
+        return _config(args, _load_map(args))
 
     assert config("--map", "training").hidden == book_config().hidden
     big = config("--map", "bundled")
@@ -122,3 +135,106 @@ def test_the_preset_follows_the_size_of_the_port():
         large_port_config().hidden, large_port_config().batch_size, large_port_config().updates_per_iteration)
     assert config("--map", "bundled", "--preset", "small").hidden == book_config().hidden
     assert config("--map", "training", "--preset", "large", "--steps", "500").total_steps == 500
+    assert config("--map", "training", "--max-episode-steps", "800").max_episode_steps == 800
+
+
+def test_learner_memory_counts_the_replay_and_its_tree():
+    from portdock.cli import learner_bytes
+    from portdock.dqn import book_config
+
+    uniform = book_config(buffer_size=1024, prioritized=False, n_envs=1)
+    prioritized = book_config(buffer_size=1024, n_envs=1)
+    # 29 bytes per stored transition (two int64 states, an int64 action, a float32 reward,
+    # a bool), twice over (the checkpoint's copy); the sum tree has 2 * 1024 float64 nodes
+    assert learner_bytes(uniform, 1, 0) == 2 * 29 * 1024 + 200
+    assert learner_bytes(prioritized, 1, 0) - learner_bytes(uniform, 1, 0) == 2 * 16 * 1024
+    assert learner_bytes(prioritized, 3, 0) == 3 * learner_bytes(prioritized, 1, 0)
+
+
+# -- threads ---------------------------------------------------------------------------
+def _threads_in_a_fresh_process(**env_vars):
+    env = {k: v for k, v in os.environ.items() if k not in ("OMP_NUM_THREADS", "PORTDOCK_THREADS",
+                                                               "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS")}
+    env.update(env_vars)
+    code = "import portdock, torch, os; print(torch.get_num_threads(), os.environ['OPENBLAS_NUM_THREADS'])"
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, env=env, check=True)
+    return out.stdout.split()
+
+
+def test_the_package_runs_on_one_thread_unless_told_otherwise():
+    assert _threads_in_a_fresh_process() == ["1", "1"]
+    assert _threads_in_a_fresh_process(PORTDOCK_THREADS="2") == ["2", "2"]
+    assert _threads_in_a_fresh_process(OMP_NUM_THREADS="2") == ["2", "2"]
+
+
+def test_threads_flag_and_help(monkeypatch):
+    import torch
+
+    from portdock import threads
+    from portdock.cli import build_parser
+
+    text = " ".join(build_parser().format_help().split())
+    assert "ONE thread unless --threads N" in text and "PORTDOCK_THREADS" in text
+    before = torch.get_num_threads()
+    for name in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS"):
+        monkeypatch.setenv(name, os.environ.get(name, "1"))  # restored afterwards
+    try:
+        assert threads.set_threads(2) == 2 and torch.get_num_threads() == 2
+        assert os.environ["OMP_NUM_THREADS"] == "2"
+    finally:
+        torch.set_num_threads(before)
+    with pytest.raises(ValueError, match="positive whole number"):
+        threads.set_threads(0)
+    monkeypatch.setenv("PORTDOCK_THREADS", "many")
+    with pytest.raises(ValueError, match="PORTDOCK_THREADS"):
+        threads.choose()
+
+
+def test_a_resumed_run_keeps_its_own_episode_limit(tmp_path):
+    """A berth 450 steps away needs --max-episode-steps; resuming without the flag uses the
+    checkpoint's limit (the flag need not be repeated, and is not refused)."""
+    from conftest import serpentine
+
+    port = tmp_path / "snake.txt"
+    port.write_text(serpentine(450))
+    config = tmp_path / "tiny.json"
+    config.write_text(json.dumps({"hidden": [8], "n_envs": 4, "batch_size": 16, "learning_starts": 64,
+                                  "eval_every": 500, "buffer_size": 1000}))
+    run = ["train", "--map", str(port), "--no-progress", "--checkpoint-dir", str(tmp_path / "run")]
+    assert main([*run, "--steps", "500"]) == 2  # 450 steps away, beyond the default 400
+    assert main([*run, "--steps", "500", "--config", str(config), "--max-episode-steps", "1024"]) == 0
+    assert main([*run, "--steps", "600", "--resume"]) == 0
+    assert json.loads((tmp_path / "run" / "run.json").read_text())["env_steps"] == 600
+
+
+def test_learner_improved_trains_a_population_and_plans_with_its_best_member(tmp_path):
+    out = tmp_path / "plan.json"
+    code = main(["plan", "--map", "training", "--learner", "improved", "--steps", "2000", "--no-progress",
+                 "--json", str(out)])
+    summary = json.loads(out.read_text())
+    assert code in (0, 1) and summary["learner"] == "improved" and summary["members"] == 10
+    assert 0 <= summary["member"] < 10 and summary["env_steps"] == 2000
+
+
+def test_learner_flags_are_checked_before_training(tmp_path, capsys):
+    run = tmp_path / "run"
+    assert main(["train", "--map", "training", "--learner", "improved", "--resume", "--checkpoint-dir",
+                 str(run)]) == 2
+    assert "not available for --learner improved" in capsys.readouterr().err
+    assert main(["plan", "--map", "training", "--learner", "dqn", "--preset", "small", "--steps", "10"]) == 2
+    assert "--preset applies to the default learner only" in capsys.readouterr().err
+    assert main(["experiment", "paper", "--arms", "ppo", "--out", str(tmp_path / "r.json")]) == 2
+    assert "unknown learner 'ppo'" in capsys.readouterr().err
+
+
+def test_without_steps_training_stops_once_near_optimal_within_the_ports_budget(tmp_path, capsys):
+    from portdock import maps
+    from portdock.improved import default_budget
+
+    out = tmp_path / "plan.json"
+    main(["plan", "--map", "training", "--learner", "ddqn_per", "--wind", "low", "--no-progress",
+          "--json", str(out)])
+    summary = json.loads(out.read_text())
+    assert "training until near-optimal" in capsys.readouterr().err
+    assert summary["env_steps"] <= default_budget(maps.training_harbour())
+    assert summary["near_optimal"] == (summary["env_steps"] < default_budget(maps.training_harbour()))

@@ -1,4 +1,17 @@
-"""The hand-written numpy forward / backward pass and Adam, against torch and its autograd."""
+"""The hand-written numpy forward / backward pass and Adam, against torch and its autograd.
+
+The two sides compute the same float32 arithmetic with different kernels (numpy's BLAS
+against torch's, a fused Adam against torch.optim's), which add and round in different
+orders, so they agree only up to rounding, and how far depends on the machine's BLAS. The
+tolerances follow the standard bound on a float32 sum of ``n`` terms (Higham, *Accuracy and
+Stability of Numerical Algorithms*, ch. 3): its error is at most ``gamma_n = n u / (1 - n u)``
+times the sum of the terms' absolute values, with ``u = 2^-24``. Through the network that
+sum of absolute values is the same network evaluated on ``|features|``, ``|W|`` and ``|b|``
+(ReLU only shrinks errors), and ``n`` the number of additions along the longest path. Each
+side is within that bound of the exact result, so the two are within twice of each other.
+"""
+
+import dataclasses
 
 import numpy as np
 import torch
@@ -7,6 +20,106 @@ import torch.nn.functional as F
 from portdock import PortDockingEnv, maps
 from portdock.dqn import DQN, book_config
 from portdock.networks import NumpyQNetwork, StackedAdam, StackedQNetwork, clip_grad_norm_per_member
+
+#: float32 unit roundoff, 2^-24
+U = np.finfo(np.float32).eps / 2
+
+
+def gamma(n: int) -> float:
+    """Higham's gamma_n: relative error bound of a float32 sum or dot product of n terms."""
+    return n * U / (1 - n * U)
+
+
+def _terms(net) -> int:
+    """Additions along the longest path through the network (each layer's fan-in plus its bias)."""
+    return sum(layer.weight.shape[1] + 1 for layer in net.layers)
+
+
+def _absolute(net):
+    """The network's parameters as float64 absolute values (leaves that autograd can differentiate)."""
+    return [(torch.tensor(np.abs(layer.weight.detach().numpy()), dtype=torch.float64, requires_grad=True),
+             torch.tensor(np.abs(layer.bias.detach().numpy()), dtype=torch.float64, requires_grad=True))
+            for layer in net.layers]
+
+
+def _absolute_forward(net, states, params=None):
+    """``(M, B, A)``: every output's sum of |terms| (the network on |x|, |W|, |b|, no ReLU)."""
+    params = _absolute(net) if params is None else params
+    x = torch.tensor(np.abs(net.features.numpy()), dtype=torch.float64)[torch.as_tensor(states)]
+    for w, b in params:
+        x = torch.baddbmm(b, x, w)
+    return x
+
+
+def forward_tolerance(net, states) -> np.ndarray:
+    """Bound on the difference of two float32 evaluations of ``net`` at ``states``, per output."""
+    return 2 * gamma(_terms(net)) * _absolute_forward(net, states).detach().numpy()
+
+
+def gradient_tolerance(net, states, grad_q) -> np.ndarray:
+    """Bound on the difference of two float32 gradients of ``sum(grad_q * q)``, flat ``(M, P)``.
+
+    Each weight's gradient is a sum over the minibatch of products that went through the
+    forward and backward passes; the gradient of ``sum |grad_q| * q~`` (``q~`` the
+    absolute-value network) by ``|W|`` sums their absolute values (ReLU masks, dropped
+    here, only remove terms). The longest chain of additions: the minibatch, the forward
+    fan-ins and the backward fan-outs.
+    """
+    params = _absolute(net)
+    q = _absolute_forward(net, states, params)
+    (q[:, :grad_q.shape[1]] * torch.from_numpy(np.abs(grad_q)).double()).sum().backward()
+    n = grad_q.shape[1] + 2 * _terms(net)
+    scale = torch.cat([t.grad.reshape(t.shape[0], -1) for pair in params for t in pair], dim=1)
+    return 2 * gamma(n) * scale.numpy()
+
+
+def clipped_tolerance(grad: np.ndarray, tol: np.ndarray, norms: np.ndarray, max_norm: float) -> np.ndarray:
+    """Carry a gradient's bound ``tol`` through per-member clipping to ``max_norm``.
+
+    ``c g`` with ``c = max_norm / ||g||``: to first order ``|d(c g)| <= c |dg| + |c g| ||dg|| / ||g||``.
+    ``grad`` is the clipped gradient, ``norms`` the norms before clipping.
+    """
+    c = np.minimum(max_norm / (norms + 1e-6), 1.0)[:, None]
+    rel = (np.linalg.norm(tol, axis=1) / norms)[:, None]
+    return c * tol + np.abs(grad) * rel + 4 * U * np.abs(grad)
+
+
+def adam_tolerance(opt, grad_tol: np.ndarray) -> np.ndarray:
+    """Bound on the difference of two Adam steps whose gradients differ by at most ``grad_tol``.
+
+    From the same state, ``step = lr m^ / (sqrt(v^) + eps)`` with ``m = b1 m0 + (1 - b1) g``
+    and ``v = b2 v0 + (1 - b2) g^2``; its derivative by ``g`` is at most
+    ``lr / (1 - b1^t) [(1 - b1) / D + |m| (1 - b2) |g| / ((1 - b2^t) sqrt(v^) D^2)]``,
+    ``D = sqrt(v^) + eps`` (read from the moments after the step). Plus the rounding of
+    the new weights and of the kernel's own operations.
+    """
+    b1, b2 = opt.betas
+    t = opt.step_count.numpy()[:, None]
+    lr = opt.lr.numpy()[:, None]
+    m = torch.cat([e.reshape(e.shape[0], -1) for e in opt.exp_avg], dim=1).numpy().astype(np.float64)
+    v = torch.cat([e.reshape(e.shape[0], -1) for e in opt.exp_avg_sq], dim=1).numpy().astype(np.float64)
+    g = opt.flat_grad.numpy().astype(np.float64)
+    v_hat = v / (1 - b2 ** t)
+    d = np.sqrt(v_hat) + opt.eps
+    sens = lr / (1 - b1 ** t) * ((1 - b1) / d + np.abs(m) * (1 - b2) * np.abs(g)
+                                  / ((1 - b2 ** t) * np.maximum(np.sqrt(v_hat), 1e-30) * d * d))
+    # the rounding of the new weight on each side (half an ulp each), and of the kernel's
+    # ten or so operations on a step of at most 3.2 lr (|m^ / sqrt(v^)| <= (1 - b1) / sqrt(1 - b2))
+    return sens * grad_tol + 4 * U * np.abs(opt.flat.numpy()) + 20 * U * 3.2 * lr
+
+
+def cfg_gamma(agent) -> float:
+    return agent.config.gamma
+
+
+def assert_within(got, want, tol, what: str) -> None:
+    """``|got - want| <= tol`` elementwise, with the worst excess in the message."""
+    err = np.abs(np.asarray(got, dtype=np.float64) - np.asarray(want, dtype=np.float64))
+    excess = err - tol
+    worst = np.unravel_index(np.argmax(excess), excess.shape)
+    bound = np.broadcast_to(tol, err.shape)[worst]
+    assert (excess <= 0).all(), (f"{what}: {int((excess > 0).sum())} of {err.size} beyond the bound; worst at "
+                                 f"{worst}: difference {err[worst]:.3g}, bound {bound:.3g}")
 
 
 def _network(members=3, hidden=(16, 8), n_states=40, dim=7, seed=0):
@@ -20,7 +133,7 @@ def test_numpy_forward_is_the_torch_forward():
     with torch.no_grad():
         want = net(torch.from_numpy(states)).numpy()
     got = NumpyQNetwork(net).q_values(states)
-    np.testing.assert_allclose(got, want, rtol=1e-5, atol=1e-6)
+    assert_within(got, want, forward_tolerance(net, states), "Q-values")
 
 
 def test_numpy_backward_is_autograds_gradient():
@@ -33,8 +146,10 @@ def test_numpy_backward_is_autograds_gradient():
     numpy_net = NumpyQNetwork(net)
     grads = [np.full(p.shape, np.nan, dtype=np.float32) for p in net.parameters()]
     numpy_net.backward(numpy_net.forward(states), grad_q, grads)
-    for p, g in zip(net.parameters(), grads):
-        np.testing.assert_allclose(g, p.grad.numpy(), rtol=1e-4, atol=1e-6)
+    tol = gradient_tolerance(net, states, grad_q)
+    got = np.concatenate([g.reshape(g.shape[0], -1) for g in grads], axis=1)
+    want = torch.cat([p.grad.reshape(p.shape[0], -1) for p in net.parameters()], dim=1).numpy()
+    assert_within(got, want, tol, "gradients")
 
 
 def test_stacked_adam_is_torch_adam_with_a_rate_per_member():
@@ -54,9 +169,13 @@ def test_stacked_adam_is_torch_adam_with_a_rate_per_member():
             for r, g in zip(refs[m], grads):
                 r.grad = g[m].clone()
             torch_opts[m].step()
+    # elementwise arithmetic only (no sums): each of the 5 steps rounds about ten times, each
+    # rounding at most u of the step (|m^ / sqrt(v^)| <= (1 - b1) / sqrt(1 - b2) < 3.2 lr)
+    # or of the weight it is added to
     for m in range(M):
         for p, r in zip(net.parameters(), refs[m]):
-            np.testing.assert_allclose(p[m].detach().numpy(), r.detach().numpy(), rtol=1e-5, atol=1e-6)
+            w = r.detach().numpy()
+            assert_within(p[m].detach().numpy(), w, 5 * (10 * U * 3.2 * rates[m] + 2 * U * np.abs(w)), "Adam")
 
 
 def test_dqn_update_is_the_autograd_update():
@@ -78,11 +197,31 @@ def test_dqn_update_is_the_autograd_update():
     loss.sum().backward()
     norms = clip_grad_norm_per_member(ref.online.parameters(), cfg.max_grad_norm)  # torch's own arithmetic
     assert (norms > cfg.max_grad_norm).all()  # the clipping was exercised
-    ref.optimizer.step()
+    _check_update(hand, ref, s, q, y, cfg, norms.numpy())
     ref.replay.update_priorities(s.indices, (y - q).abs().detach().numpy())
-    np.testing.assert_allclose(hand.optimizer.flat_grad.numpy(), ref.optimizer.flat_grad.numpy(), rtol=1e-4, atol=1e-7)
-    np.testing.assert_allclose(hand.optimizer.flat.numpy(), ref.optimizer.flat.numpy(), rtol=1e-5, atol=1e-6)
-    np.testing.assert_allclose(hand.replay.tree.priorities, ref.replay.tree.priorities, rtol=1e-5)
+    # priorities p = (|delta| + eps)^alpha: compare |delta| = p^(1/alpha) - eps (float64, exact
+    # enough), which differs between the sides by the Q-values' rounding alone (the targets
+    # are the same computation); the slots not sampled are untouched on both sides
+    delta = [r.replay.tree.priorities ** (1 / cfg.alpha) - cfg.priority_eps for r in (hand, ref)]
+    tol = np.zeros_like(delta[0])
+    q_tol = np.take_along_axis(forward_tolerance(ref.online, s.obs), s.actions[..., None], -1)[..., 0]
+    np.maximum.at(tol, (np.arange(2)[:, None].repeat(cfg.batch_size, 1), s.indices), q_tol)
+    assert_within(delta[0], delta[1], tol + 1e-12, "|TD errors| of the priorities")
+
+
+def _check_update(hand, ref, s, q, y, cfg, norms) -> None:
+    """The hand update's clipped gradient and new weights against the reference's, within
+    the bounds of their rounding (the loss's gradient by Q is ``w clip(delta) / B``)."""
+    td = (q - y).detach().numpy()
+    grad_q = np.zeros(s.actions.shape + (4,))
+    np.put_along_axis(grad_q, s.actions[..., None],
+                      (s.weights * np.clip(td, -cfg.huber_delta, cfg.huber_delta) / cfg.batch_size)[..., None], -1)
+    grad_tol = clipped_tolerance(ref.optimizer.flat_grad.numpy(), gradient_tolerance(ref.online, s.obs, grad_q),
+                                 norms, cfg.max_grad_norm)
+    assert_within(hand.optimizer.flat_grad.numpy(), ref.optimizer.flat_grad.numpy(), grad_tol, "clipped gradients")
+    ref.optimizer.step()
+    assert_within(hand.optimizer.flat.numpy(), ref.optimizer.flat.numpy(), adam_tolerance(ref.optimizer, grad_tol),
+                  "weights after the Adam step")
 
 
 def test_dqn_update_without_target_network_or_double_matches_too():
@@ -99,10 +238,8 @@ def test_dqn_update_without_target_network_or_double_matches_too():
         loss = (torch.from_numpy(s.weights) * F.huber_loss(q, y, reduction="none")).mean(1)
         ref.optimizer.zero_grad()
         loss.sum().backward()
-        clip_grad_norm_per_member(ref.online.parameters(), cfg.max_grad_norm)
-        ref.optimizer.step()
-        np.testing.assert_allclose(hand.optimizer.flat.numpy(), ref.optimizer.flat.numpy(), rtol=1e-5, atol=1e-6,
-                                   err_msg=str(changes))
+        norms = clip_grad_norm_per_member(ref.online.parameters(), cfg.max_grad_norm)
+        _check_update(hand, ref, s, q, y, dataclasses.replace(cfg, huber_delta=1.0), norms.numpy())
 
 
 def test_td_targets_from_the_target_network_match_its_table():
@@ -117,5 +254,11 @@ def test_td_targets_from_the_target_network_match_its_table():
         tabulated = agent.td_targets(s.rewards, s.next_obs, s.terminated)
         agent.tabulate_target = False
         evaluated = agent.td_targets(s.rewards, s.next_obs, s.terminated)
-        np.testing.assert_allclose(evaluated, tabulated, rtol=1e-5, atol=1e-6)
+        # the same target network through torch (the table) and numpy: r + gamma Q'(s', a*)
+        bound = cfg_gamma(agent) * np.take_along_axis(
+            forward_tolerance(agent.target, s.next_obs),
+            (agent.net.q_values(s.next_obs).argmax(-1) if double else
+             agent.target_net.q_values(s.next_obs).argmax(-1))[..., None], -1)[..., 0]
+        assert_within(evaluated, tabulated, bound if double else
+                      cfg_gamma(agent) * forward_tolerance(agent.target, s.next_obs).max(-1), "TD targets")
         assert not np.allclose(agent.target_net.q_values(s.next_obs), agent.net.q_values(s.next_obs))
