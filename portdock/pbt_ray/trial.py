@@ -1,0 +1,171 @@
+"""What runs on Ray: the member trainable, the scheduler and the driver's recorder.
+
+Ray is imported inside the functions only, so importing :mod:`portdock.pbt_ray` never
+imports it. Introduced in chapter 7, *Population Based Training*.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+from pathlib import Path
+
+import numpy as np
+import torch
+
+from .. import checkpoint as ckpt
+from ..dqn import DQN, DQNConfig
+from ..pbt import PBTConfig, truncation_selection
+
+INSTALL = "pip install -e '.[ray]' (or pip install -r requirements-ray.txt)"
+
+
+def import_tune():
+    """``(tune, PopulationBasedTraining)``, or one clear line saying what to install."""
+    try:
+        from ray import tune
+        from ray.tune.schedulers import PopulationBasedTraining
+    except ImportError:
+        raise ImportError(f"the Ray backend of PBT needs Ray Tune, which is not installed: {INSTALL}") from None
+    return tune, PopulationBasedTraining
+
+
+class PerturbLearningRate:
+    """Step 6 as Ray's ``custom_explore_fn``: the copied rate times a factor from U[low, high]."""
+
+    def __init__(self, perturb=(0.8, 1.2), seed: int = 0):
+        self.low, self.high = perturb
+        self.rng = np.random.default_rng([seed, 8])
+
+    def __call__(self, config: dict) -> dict:
+        factor = float(self.rng.uniform(self.low, self.high))
+        return {**config, "lr": config["lr"] * factor, "factor": factor}
+
+    def __repr__(self) -> str:
+        return f"PerturbLearningRate(U[{self.low}, {self.high}])"
+
+
+def scheduler(pbt: PBTConfig, metric: str):
+    """Ray's PBT, synchronous, whose selection is :func:`truncation_selection` (ties by member)."""
+    _, PopulationBasedTraining = import_tune()
+
+    class TruncationPBT(PopulationBasedTraining):
+        def _quantiles(self):
+            trials = sorted((t for t, s in self._trial_state.items() if s.last_score is not None
+                             and not np.isnan(s.last_score) and not t.is_finished()), key=lambda t: t.config["member"])
+            if len(trials) < 2:
+                return [], []
+            bottom, top = truncation_selection([self._trial_state[t].last_score for t in trials], pbt.truncation)
+            return [trials[i] for i in bottom], [trials[i] for i in top]
+
+        def choose_trial_to_run(self, tune_controller):
+            # after a resume Ray counts rounds from the first again, and once every member stands
+            # at the current round it would wait for a round that never comes: set the next one
+            live = [s.last_train_time for t, s in self._trial_state.items() if not t.is_finished()]
+            if live and min(live) >= self._next_perturbation_sync:
+                self._next_perturbation_sync = min(live) + self._perturbation_interval
+            return super().choose_trial_to_run(tune_controller)
+
+        def _get_new_config(self, trial, trial_to_clone):
+            config, operations = super()._get_new_config(trial, trial_to_clone)
+            # the copy keeps its own identity: member, seed and the record of its donor
+            config.update(member=trial.config["member"], seed=trial.config["seed"],
+                          donor=trial_to_clone.config["member"])
+            return config, operations
+
+    return TruncationPBT(time_attr="round_updates", metric=metric, mode="max", perturbation_interval=pbt.interval,
+                         quantile_fraction=pbt.truncation, custom_explore_fn=PerturbLearningRate(pbt.perturb, pbt.seed),
+                         synch=True, log_config=False)
+
+
+_MEMBER = None
+
+
+def member_class():
+    """The Tune ``Trainable`` of one member (made on first use, as it needs Ray)."""
+    global _MEMBER
+    if _MEMBER is not None:
+        return _MEMBER
+    tune, _ = import_tune()
+
+    class Member(tune.Trainable):
+        """One PBT member: a one-learner :class:`DQN` trained ``interval`` updates per step."""
+
+        def setup(self, config, env=None):
+            torch.set_num_threads(1)
+            self.env, self.agent, self.copied = env, None, None
+
+        def reset_config(self, new_config):
+            self.agent, self.copied = None, None  # a reused actor: rebuilt or restored before training
+            return True
+
+        def step(self):
+            c = self.config
+            if self.agent is None:  # a fresh member (a restore fills the agent in)
+                self.agent = DQN(self.env, DQNConfig.from_json(c["dqn"]), seeds=[c["seed"]], learning_rates=[c["lr"]])
+                self.reported = {k: 0 for k in self.agent.histories[0]}
+            agent, cfg = self.agent, self.agent.config
+            agent.optimizer.lr[0] = c["lr"]  # the trial's rate is the one Adam applies (Ray #62173)
+            h = agent.histories[0]
+            if agent.step // cfg.eval_every * cfg.eval_every > (h["eval/step"] or [0])[-1]:
+                agent.evaluate(0.0)  # the evaluation due at the round, after the copy (as PBT.run)
+            target = (agent.updates // c["interval"] + 1) * c["interval"]
+            agent.run(progress=False, callback=lambda a: a.updates >= target)
+            returns = h["charts/episodic_return"][-c["eval_episodes"]:]
+            score = agent.score_policies(agent.greedy_policies())[0]
+            done = agent.step >= cfg.total_steps
+            result = {"member": c["member"], "updates": agent.updates, "step": agent.step,
+                      "round_updates": agent.updates // c["interval"] * c["interval"], "at_round": agent.updates >= target,
+                      "eval": float(np.mean(returns)) if returns else -np.inf, "score": float(score.score.min()),
+                      "near_optimal": bool(score.near_optimal), "lr": float(agent.optimizer.lr[0]),
+                      "copied": self.copied, "history": {k: v[self.reported[k]:] for k, v in h.items()}, "done": done}
+            self.reported = {k: len(v) for k, v in h.items()}
+            self.copied = None
+            return result
+
+        def save_checkpoint(self, checkpoint_dir):
+            self.agent.save(Path(checkpoint_dir) / "member.pt")
+            meta = {"member": self.config["member"], "reported": self.reported,
+                    "eval": self._last_eval()}
+            ckpt.atomic_write_text(Path(checkpoint_dir) / "member.json", json.dumps(meta))
+
+        def _last_eval(self):
+            returns = self.agent.histories[0]["charts/episodic_return"][-self.config["eval_episodes"]:]
+            return float(np.mean(returns)) if returns else -np.inf
+
+        def load_checkpoint(self, checkpoint_dir):
+            meta = json.loads((Path(checkpoint_dir) / "member.json").read_text())
+            self.agent = DQN.load(Path(checkpoint_dir) / "member.pt", self.env)
+            self.reported = meta["reported"]  # what was reported before the save: report only what is new
+            c, agent = self.config, self.agent
+            if meta["member"] != c["member"]:  # an exploit (step 5): the member's own random streams
+                agent.rngs[0] = np.random.default_rng([c["seed"], 1, agent.updates])
+                agent.replay.rngs[0] = np.random.default_rng([c["seed"], 2, agent.updates])
+                agent.seeds = [c["seed"]]
+                self.copied = {"donor": meta["member"], "updates": agent.updates, "step": agent.step,
+                               "factor": c.get("factor"), "lr": c["lr"], "donor_eval": meta["eval"]}
+            agent.optimizer.lr[0] = c["lr"]  # the perturbed rate, not the one in the donor's optimizer state
+
+    _MEMBER = Member
+    return Member
+
+
+def recorder(file: Path):
+    """A Tune callback that appends every member's report to ``file`` (on the driver, in order)."""
+    from ray import tune
+
+    keys = ("member", "updates", "step", "at_round", "eval", "score", "near_optimal", "lr", "copied", "history", "done")
+
+    class Recorder(tune.Callback):
+        def on_trial_result(self, iteration, trials, trial, result, **info):
+            if result["member"] != trial.config["member"]:
+                raise RuntimeError(f"trial of member {trial.config['member']} reported as member {result['member']}")
+            with open(file, "ab+") as f:  # one line per report, flushed: a killed driver loses none
+                f.seek(0, os.SEEK_END)
+                if f.tell() and (f.seek(-1, os.SEEK_END), f.read(1))[1] != b"\n":
+                    f.write(b"\n")  # a line cut short by a killed driver stays apart (and is skipped)
+                f.write(json.dumps({k: result[k] for k in keys}).encode() + b"\n")
+
+    return Recorder()
+
+
