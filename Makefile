@@ -37,5 +37,6 @@ benchmarks: $(STAMP)
 	$(BIN)/python benchmarks/env_throughput.py
 	$(BIN)/python benchmarks/replay.py
 
+## clean: the rendered book, the cache of trained agents (PORTDOCK_CACHE) and the live experiment
 clean:
-	rm -rf _build
+	rm -rf _build "$${PORTDOCK_CACHE:-.cache/portdock}" book/.live_experiment.json

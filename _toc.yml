@@ -18,5 +18,6 @@ parts:
   - caption: Docking
     numbered: true
     chapters:
-      - file: book/08_wind_and_expansion
-      - file: book/09_final_route
+      - file: book/08_improved_learner
+      - file: book/09_wind_and_expansion
+      - file: book/10_final_route

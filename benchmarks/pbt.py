@@ -24,6 +24,7 @@ per member):
 
     python benchmarks/pbt.py              # 10 members, 3 populations, 20 000 steps: about 2 minutes
     python benchmarks/pbt.py --quick      # 4 members, 1 population, 4 000 steps
+    python benchmarks/pbt.py --port bundled --cost-only --steps 20000 --repeats 1   # the marina
 
 Torch runs on one thread. Nothing is asserted, since timings depend on the machine.
 """
@@ -41,7 +42,7 @@ import numpy as np
 import torch
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))  # run from a checkout
-from portdock import PortDockingEnv, maps  # noqa: E402
+from portdock import PortDockingEnv, improved, maps  # noqa: E402
 from portdock.dqn import DQN, book_config  # noqa: E402
 from portdock.pbt import PBT, PBTConfig, late_moments  # noqa: E402
 
@@ -63,14 +64,24 @@ def main(argv=None) -> None:
     parser.add_argument("--interval", type=int, default=250, help="gradient updates between exploit steps")
     parser.add_argument("--repeats", type=int, default=3, help="timed runs of the cost figure (fastest kept)")
     parser.add_argument("--quick", action="store_true", help="4 members, 1 population, 4 000 steps")
+    parser.add_argument("--port", choices=("harbour", "bundled"), default="harbour",
+                        help="'bundled': the paper's task on the marina with the improved learner's settings "
+                             "(portdock.improved) instead of the book's on the training harbour")
+    parser.add_argument("--cost-only", action="store_true", help="print the cost figure only")
     args = parser.parse_args(argv)
     if args.quick:
         args.members, args.seeds, args.steps, args.repeats = 4, 1, 4_000, 1
     torch.set_num_threads(1)
-    env = PortDockingEnv(maps.training_harbour(), wind="medium")
-    config = book_config(total_steps=args.steps)
+    if args.port == "bundled":
+        env = improved.paper_task()
+        config = improved.learner_config("improved", env.unwrapped.port_map, total_steps=args.steps)
+        where = "the marina (the paper's task, the improved learner's settings)"
+    else:
+        env = PortDockingEnv(maps.training_harbour(), wind="medium")
+        config = book_config(total_steps=args.steps)
+        where = "training harbour"
     print(f"portdock PBT benchmark: {platform.processor() or platform.machine()}, {os.cpu_count()} cores, "
-          f"torch {torch.__version__} on 1 thread; training harbour, medium wind, {args.steps:,} env steps "
+          f"torch {torch.__version__} on 1 thread; {where}, medium wind, {args.steps:,} env steps "
           f"per member, interval {args.interval} updates\n")
 
     # 1. cost: one agent, then the population, the same steps and updates per member; after
@@ -92,6 +103,8 @@ def main(argv=None) -> None:
     print(f"  {args.members:2d} members (PBT)  {wp:7.1f} s wall {cp:7.1f} s CPU   "
           f"= {wp / w1:.2f}x one agent's wall time (target <= {TARGET:g}x), "
           f"{args.members * w1 / wp:.1f}x faster than {args.members} agents one after another\n")
+    if args.cost_only:
+        return
 
     # 2. reach: PBT (paper's ranking), PBT (exact ranking) and the fixed-rate grid
     rates = np.geomspace(*PBTConfig().lr_range, args.members)

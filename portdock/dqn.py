@@ -36,9 +36,12 @@ Introduced in chapter 3, *DQN*; Double DQN in chapter 4, prioritized replay in c
 
 from __future__ import annotations
 
+import contextlib
 import copy
 import dataclasses
 import json
+import signal
+import threading
 import time
 from dataclasses import dataclass
 from pathlib import Path
@@ -56,7 +59,15 @@ from .schedules import ExponentialSchedule, LinearSchedule, PaperEpsilon
 from .vector import BatchedPortEnv
 
 __all__ = ["DQNConfig", "DQN", "train_dqn", "book_config", "large_port_config", "LARGE_PORT",
-           "first_near_optimal", "distance_potential", "chart_potential"]
+           "first_near_optimal", "distance_potential", "chart_potential", "chart_action_values", "POTENTIALS"]
+
+
+#: The entries of a :meth:`DQN.save` checkpoint (:meth:`DQN.load` names a missing one).
+CHECKPOINT_KEYS = ("config", "seeds", "counters", "seconds", "online", "target", "optimizer", "replay", "rngs",
+                   "envs", "states", "loss", "loss_count", "histories")
+
+#: The shaping potentials :class:`DQNConfig` knows (its ``potential`` field).
+POTENTIALS = ("distance", "chart", "chart_q")
 
 
 @dataclass(frozen=True)
@@ -110,10 +121,16 @@ class DQNConfig:
     shaping: float = 0.0
     """potential-based shaping scale: Φ = shaping * potential (0 = no shaping)"""
     potential: str = "distance"
-    """the shaping potential: "distance" (:func:`distance_potential`) or "chart"
-    (:func:`chart_potential`, the windless optimum on the known chart)"""
+    """the shaping potential: "distance" (:func:`distance_potential`), "chart"
+    (:func:`chart_potential`, the windless optimum on the known chart) or "chart_q"
+    (:func:`chart_action_values`, the windless optimal *action* values, added to the
+    network's output as look-ahead advice)"""
     exploring_starts: bool = False
     """start training episodes at uniformly random water cells instead of the map's starts"""
+    start_share: float = 0.0
+    """with exploring starts, the share of training episodes that start at the map's own
+    starts instead (where the policy is scored); 0 = all at random water cells. Where
+    episodes start changes no optimal policy."""
     # -- scale -------------------------------------------------------------------------
     total_steps: int = 200_000
     """environment steps per learner"""
@@ -143,8 +160,8 @@ class DQNConfig:
     def __post_init__(self):
         if isinstance(self.hidden, list):  # accept a list (JSON, a --config file), store a tuple
             object.__setattr__(self, "hidden", tuple(self.hidden))
-        if self.potential not in ("distance", "chart"):
-            raise ValueError(f"potential must be 'distance' or 'chart', got {self.potential!r}")
+        if self.potential not in POTENTIALS:
+            raise ValueError(f"potential must be one of {', '.join(map(repr, POTENTIALS))}, got {self.potential!r}")
         if self.epsilon not in ("linear", "exponential", "paper"):
             raise ValueError(f"epsilon must be 'linear', 'exponential' or 'paper', got {self.epsilon!r}")
         if self.features not in ("fourier", "local", "coords", "onehot"):
@@ -163,7 +180,7 @@ class DQNConfig:
                 isinstance(h, (int, np.integer)) and not isinstance(h, bool) and h >= 1 for h in self.hidden)):
             raise ValueError(f"hidden must be a tuple of positive layer widths such as (64, 64), got {self.hidden!r}")
         numbers = {k: getattr(self, k) for k in ("gamma", "learning_rate", "epsilon_start", "epsilon_end",
-                                                 "epsilon_fraction", "alpha", "beta", "priority_eps", "shaping",
+                                                 "epsilon_fraction", "start_share", "alpha", "beta", "priority_eps", "shaping",
                                                  "huber_delta", "max_grad_norm")}
         if self.beta_end is not None:
             numbers["beta_end"] = self.beta_end
@@ -178,6 +195,7 @@ class DQNConfig:
             (0.0 <= self.epsilon_end <= self.epsilon_start,
              f"epsilon_end must be in [0, epsilon_start] = [0, {self.epsilon_start}], got {self.epsilon_end}"),
             (0.0 < self.epsilon_fraction <= 1.0, f"epsilon_fraction must be in (0, 1], got {self.epsilon_fraction}"),
+            (0.0 <= self.start_share < 1.0, f"start_share must be in [0, 1), got {self.start_share}"),
             (self.alpha >= 0 and self.beta >= 0, f"alpha and beta must be >= 0, got {self.alpha}, {self.beta}"),
             (self.beta_end is None or self.beta_end >= 0, f"beta_end must be >= 0 or None, got {self.beta_end}"),
             (self.priority_eps >= 0, f"priority_eps must be >= 0, got {self.priority_eps}"),
@@ -250,6 +268,24 @@ def chart_potential(model, gamma: float) -> np.ndarray:
     return values
 
 
+def chart_action_values(model, gamma: float) -> np.ndarray:
+    """``(S, 4)`` the optimal *action* values on the known chart *without wind*.
+
+    The action-value version of :func:`chart_potential`, used as *look-ahead advice*
+    (Wiewiora, Cottrell & Elkan, 2003): the learner's action values are
+    ``Q(s, a) = Q_net(s, a) + Φ(s, a)`` and the network learns only the wind's correction
+    ``Q* - Φ``. It is a change of variables, not of the reward: the targets are the same
+    Bellman targets of the environment's own reward, written for ``Q_net``, so the optimal
+    policy is unchanged. Unlike a state potential it also ranks the actions from the
+    start, so the untrained learner sails the windless optimum instead of a random walk.
+    """
+    from . import planning
+    from .env import PortDockingEnv
+
+    calm = PortDockingEnv(model.port_map, wind="none", expansion_depth=model.depth, rewards=model.rewards)
+    return planning.q_value_iteration(calm, gamma)
+
+
 def book_config(**changes) -> DQNConfig:
     """The settings the book's chapters use, with ``changes`` applied.
 
@@ -317,6 +353,12 @@ class DQN:
         model = self.env.model
         self.scorer = Scorer(self.env, horizon=cfg.max_episode_steps)
         starts = model.water_states() if cfg.exploring_starts else None
+        if cfg.exploring_starts and cfg.start_share > 0:
+            # the map's starts repeated so that a uniform draw from the list picks one of them
+            # with probability start_share
+            own = model.start_states()
+            copies = int(round(cfg.start_share / (1 - cfg.start_share) * len(starts) / len(own)))
+            starts = np.concatenate([starts, np.repeat(own, max(1, copies))])
         self.envs = BatchedPortEnv(model, M * n, cfg.train_episode_steps or cfg.max_episode_steps,
                                    start_states=starts)
         env_seeds = [int(np.random.SeedSequence([s, 0, i]).generate_state(1)[0]) for s in self.seeds for i in range(n)]
@@ -349,8 +391,15 @@ class DQN:
         self._target_params = list(self.target.parameters())  # copies write into these in place
         self._grads = self.optimizer.numpy_grads()
         self._rows = np.arange(M)[:, None]  # (M, 1): learner m's row in every (M, B) array
-        potential = chart_potential if cfg.potential == "chart" else distance_potential
-        self.potential = cfg.shaping * potential(model, cfg.gamma) if cfg.shaping else np.zeros(model.n_states)
+        # shaping: a state potential Φ(s) shapes the training reward; action values Φ(s, a)
+        # ("chart_q") are added to the network's output instead (see chart_action_values)
+        self.potential = np.zeros(model.n_states)
+        self.advice = None
+        if cfg.shaping and cfg.potential == "chart_q":
+            self.advice = (cfg.shaping * chart_action_values(model, cfg.gamma)).astype(np.float32)
+        elif cfg.shaping:
+            potential = chart_potential if cfg.potential == "chart" else distance_potential
+            self.potential = cfg.shaping * potential(model, cfg.gamma)
         self.epsilon = cfg.epsilon_schedule()
         self.step = 0  # env steps per learner
         self.updates = 0
@@ -378,7 +427,8 @@ class DQN:
     # -- acting ----------------------------------------------------------------------
     def act(self, states: np.ndarray, epsilon: float) -> np.ndarray:
         """ε-greedy actions ``(M, n)`` for states ``(M, n)``, one batched network call."""
-        actions = self.net.q_values(states).argmax(axis=-1)
+        q = self.net.q_values(states)
+        actions = (q if self.advice is None else q + self.advice[states]).argmax(axis=-1)
         # one draw per learner from its own generator: u[0] < ε explores, with action floor(4 u[1])
         u = np.stack([rng.random((2, states.shape[1])) for rng in self.rngs], axis=1)  # (2, M, n)
         return np.where(u[0] < epsilon, (4 * u[1]).astype(np.int64), actions)
@@ -443,6 +493,10 @@ class DQN:
             q_next = self.target_values()[self._rows, next_states]  # (M, B, A)
         else:
             q_next = self.target_net.q_values(next_states)
+        if self.advice is not None:  # the learner's action values are the net's plus the advice
+            a_next = self.advice[next_states]
+            q_next = q_next + a_next
+            q_next_online = None if q_next_online is None else q_next_online + a_next
         if cfg.double:
             # Double DQN (eq. 4 as the paper's text and Algorithm 1, line 10 read it, see
             # chapter 4): choose a* with the online net, evaluate it with the target net
@@ -471,6 +525,8 @@ class DQN:
         q_all = outputs[-1]
         batch = np.arange(B)
         q = q_all[self._rows, batch, s.actions]  # Q(s_j, a_j), (M, B)
+        if self.advice is not None:
+            q = q + self.advice[s.obs, s.actions]
         y = self.td_targets(s.rewards, s.next_obs, s.terminated, q_all[:, B:] if online_next else None)  # line 10
         td = q - y
         grad_q = np.zeros((self.members, B, q_all.shape[-1]), dtype=np.float32)
@@ -490,7 +546,12 @@ class DQN:
     # -- evaluation ------------------------------------------------------------------
     def greedy_policies(self) -> np.ndarray:
         """``(M, S)`` greedy action of every learner in every state."""
-        return self.online.all_q_values().argmax(dim=-1).numpy()
+        return self.action_values().argmax(axis=-1)
+
+    def action_values(self) -> np.ndarray:
+        """``(M, S, A)`` every learner's action values at every state (the advice included)."""
+        q = self.online.all_q_values().numpy()
+        return q if self.advice is None else q + self.advice
 
     def score_policies(self, policies) -> list:
         """The exact :class:`portdock.evaluation.Score` of each policy (``(M, S)``, one per learner).
@@ -503,7 +564,7 @@ class DQN:
 
     def evaluate(self, sps: float) -> None:
         """Score every learner's greedy policy exactly and append to its history."""
-        q_all = self.online.all_q_values().numpy()
+        q_all = self.action_values()
         starts = self.env.model.start_states()
         scores = self.score_policies(q_all.argmax(axis=-1))
         for m, (h, s) in enumerate(zip(self.histories, scores)):
@@ -524,7 +585,7 @@ class DQN:
 
     # -- the loop --------------------------------------------------------------------
     def run(self, until: int | None = None, progress: bool = True, stop_when_near_optimal: bool = False,
-            checkpoint_path=None, checkpoint_every: int | None = None, callback=None) -> list[dict]:
+            checkpoint_path=None, checkpoint_every: int | None = None, callback=None, saver=None) -> list[dict]:
         """Train until ``until`` env steps per learner (default ``total_steps``).
 
         Evaluates every ``eval_every`` steps, and once more when a run ends at or past the
@@ -533,12 +594,15 @@ class DQN:
         with ``stop_when_near_optimal`` stops once
         every learner counts as near-optimal (:func:`first_near_optimal`). With
         ``checkpoint_path`` saves a checkpoint every ``checkpoint_every`` steps and at the
-        end. ``callback(agent)`` runs after every iteration (Population Based Training
-        hooks in here); a true return value stops training. Returns the histories, one
+        end (``saver(path)`` writes it where given; default :meth:`save`). ``callback(agent)`` runs after every iteration (Population Based Training
+        hooks in here); a true return value stops training. A Ctrl-C stops training after
+        the iteration under way, saves the checkpoint (with ``checkpoint_path``) and raises
+        :class:`KeyboardInterrupt`, so an interrupt loses no run. Returns the histories, one
         per learner.
         """
         cfg = self.config
         until = cfg.total_steps if until is None else int(until)
+        saver = self.save if saver is None else saver
         if checkpoint_every is not None and (isinstance(checkpoint_every, bool) or
                                              not isinstance(checkpoint_every, (int, np.integer)) or checkpoint_every < 1):
             raise ValueError(f"checkpoint_every must be a positive number of env steps (or None: only at the end), "
@@ -549,40 +613,51 @@ class DQN:
         if checkpoint_path is not None and checkpoint_every:
             next_ckpt = (self.step // checkpoint_every + 1) * checkpoint_every
         t0, s0 = time.perf_counter(), self.step
-        while self.step < until:
-            tick = time.perf_counter()
-            self.collect()
-            if self.step >= cfg.learning_starts:
-                for _ in range(cfg.updates_per_iteration):
-                    self.update()
-            stop = callback is not None and bool(callback(self))
-            self.seconds += time.perf_counter() - tick
-            bar.update(cfg.n_envs)
-            if stop:
-                break
-            if self.step >= next_eval:
-                sps = (self.step - s0) * self.members / max(time.perf_counter() - t0, 1e-9)
-                self.evaluate(sps)
-                next_eval += cfg.eval_every
-                best = np.mean([h["eval/score"][-1] for h in self.histories])
-                bar.set_postfix(score=f"{best:.3f}")
-                if stop_when_near_optimal and all(first_near_optimal(h) for h in self.histories):
+        with _deferred_interrupt() as interrupted:
+            while self.step < until:
+                tick = time.perf_counter()
+                self.collect()
+                if self.step >= cfg.learning_starts:
+                    for _ in range(cfg.updates_per_iteration):
+                        self.update()
+                stop = callback is not None and bool(callback(self))
+                self.seconds += time.perf_counter() - tick
+                bar.update(cfg.n_envs)
+                if interrupted.is_set():  # Ctrl-C: finish the iteration, save, then stop
+                    bar.close()
+                    if checkpoint_path is not None:
+                        saver(checkpoint_path)
+                    raise KeyboardInterrupt(f"training interrupted at {self.step} env steps per learner" +
+                                            (f"; checkpoint saved to {checkpoint_path}" if checkpoint_path else ""))
+                if stop:
                     break
-            if next_ckpt is not None and self.step >= next_ckpt:
-                self.save(checkpoint_path)
-                next_ckpt += checkpoint_every
+                if self.step >= next_eval:
+                    sps = (self.step - s0) * self.members / max(time.perf_counter() - t0, 1e-9)
+                    self.evaluate(sps)
+                    next_eval += cfg.eval_every
+                    best = np.mean([h["eval/score"][-1] for h in self.histories])
+                    bar.set_postfix(score=f"{best:.3f}")
+                    if stop_when_near_optimal and all(first_near_optimal(h) for h in self.histories):
+                        break
+                if next_ckpt is not None and self.step >= next_ckpt:
+                    saver(checkpoint_path)
+                    next_ckpt += checkpoint_every
         if self.step >= cfg.total_steps and self.histories[0]["eval/step"][-1:] != [self.step]:
             # the budget ran out between evaluations: score the final weights too
             self.evaluate((self.step - s0) * self.members / max(time.perf_counter() - t0, 1e-9))
         bar.close()
         if checkpoint_path is not None:
-            self.save(checkpoint_path)
+            saver(checkpoint_path)
         return self.histories
 
     # -- checkpoints -----------------------------------------------------------------
     def save(self, path) -> Path:
         """Write a checkpoint atomically: the previous file survives any failure."""
-        state = {
+        return ckpt.save(self.state_dict(), path)
+
+    def state_dict(self) -> dict:
+        """Everything :meth:`load` needs to continue training exactly (tensors, numbers, text)."""
+        return {
             "kind": "portdock.dqn",
             "config": self.config.to_json(),
             "seeds": torch.tensor(self.seeds),
@@ -599,12 +674,17 @@ class DQN:
             "loss": torch.as_tensor(self._loss_sum), "loss_count": self._loss_count,
             "histories": json.dumps(self.histories),
         }
-        return ckpt.save(state, path)
 
     @classmethod
     def load(cls, path, env) -> "DQN":
         """Rebuild a :class:`DQN` from :meth:`save`'s file, for the same task ``env``."""
-        state = ckpt.load(path, kind="portdock.dqn", task=ckpt.task_fingerprint(env.unwrapped.model))
+        state = ckpt.load(path, kind="portdock.dqn", task=ckpt.task_fingerprint(env.unwrapped.model),
+                          keys=CHECKPOINT_KEYS)
+        return cls.from_state_dict(state, env)
+
+    @classmethod
+    def from_state_dict(cls, state: dict, env) -> "DQN":
+        """Rebuild a :class:`DQN` from :meth:`state_dict` (checked by the caller to be for ``env``)."""
         config = DQNConfig.from_json(state["config"])
         agent = cls(env, config, state["seeds"].tolist())
         agent.step, agent.updates = (int(v) for v in state["counters"])
@@ -621,6 +701,33 @@ class DQN:
         agent._loss_count = int(state["loss_count"])
         agent.histories = json.loads(state["histories"])
         return agent
+
+
+@contextlib.contextmanager
+def _deferred_interrupt():
+    """Within the block, a first Ctrl-C (SIGINT) only sets the yielded event.
+
+    :meth:`DQN.run` checks it after each iteration, so an interrupt never lands halfway
+    through a step of the learners; a second Ctrl-C interrupts at once. Outside the main
+    thread, or where SIGINT has a handler of its own, nothing is changed (the event never
+    sets).
+    """
+    event = threading.Event()
+    if threading.current_thread() is not threading.main_thread() or \
+            signal.getsignal(signal.SIGINT) is not signal.default_int_handler:
+        yield event
+        return
+
+    def handler(signum, frame):
+        if event.is_set():
+            raise KeyboardInterrupt
+        event.set()
+
+    previous = signal.signal(signal.SIGINT, handler)
+    try:
+        yield event
+    finally:
+        signal.signal(signal.SIGINT, previous)
 
 
 def train_dqn(env, config: DQNConfig, seeds=(0,), progress: bool = True, **run_kwargs) -> list[dict]:

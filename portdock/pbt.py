@@ -22,11 +22,13 @@ Introduced in chapter 7, *Population Based Training*.
 from __future__ import annotations
 
 import dataclasses
+import json
 from dataclasses import dataclass
 
 import numpy as np
 import torch
 
+from . import checkpoint as ckpt
 from .dqn import DQN, DQNConfig
 
 __all__ = ["PBTConfig", "PBT", "truncation_selection", "replay_schedule", "late_moments"]
@@ -106,6 +108,7 @@ class PBT:
         self.lineage: list[dict] = []
         self.lr_history = {"updates": [0], "lr": [lrs.astype(float).tolist()]}
         self.eval_history = {"updates": [], "eval": [], "score": [], "near_optimal": []}
+        self._last = -1  # the update count of the last exploit/explore round
 
     # -- steps 3, 5, 6 ---------------------------------------------------------------
     def member_evals(self) -> np.ndarray:
@@ -169,10 +172,57 @@ class PBT:
             self.exploit_and_explore()
         return False
 
-    def run(self, until: int | None = None, progress: bool = True) -> list[dict]:
-        """Train the population; returns the members' histories (see :class:`DQN`)."""
-        self._last = -1
-        return self.agent.run(until=until, progress=progress, callback=self._callback)
+    def run(self, until: int | None = None, progress: bool = True, stop=None, checkpoint_path=None,
+            checkpoint_every: int | None = None) -> list[dict]:
+        """Train the population; returns the members' histories (see :class:`DQN`).
+
+        ``stop(pbt)``, if given, is asked after every iteration and a true answer ends
+        training (say, once the best member counts as near-optimal). With
+        ``checkpoint_path`` the whole population (with its lineage and the generator of
+        its exploit/explore steps) is saved every ``checkpoint_every`` env steps, at the
+        end and on Ctrl-C; :meth:`load` continues it exactly.
+        """
+        def callback(agent: DQN) -> bool:
+            self._callback(agent)
+            return stop is not None and bool(stop(self))
+
+        return self.agent.run(until=until, progress=progress, callback=callback, checkpoint_path=checkpoint_path,
+                              checkpoint_every=checkpoint_every, saver=self.save)
+
+    # -- checkpoints -----------------------------------------------------------------
+    def state_dict(self) -> dict:
+        """The population's state: its :class:`DQN`'s and PBT's own (config, generator, records)."""
+        state = self.agent.state_dict()
+        state.update(kind="portdock.pbt", pbt=json.dumps(dataclasses.asdict(self.pbt)),
+                     pbt_rng=json.dumps(self.rng.bit_generator.state), lineage=json.dumps(self.lineage),
+                     lr_history=json.dumps(self.lr_history), eval_history=json.dumps(self.eval_history),
+                     pbt_last=int(self._last))
+        return state
+
+    def save(self, path):
+        """Write the population to ``path`` atomically (see :func:`portdock.checkpoint.save`)."""
+        return ckpt.save(self.state_dict(), path)
+
+    @classmethod
+    def load(cls, path, env) -> "PBT":
+        """Rebuild a population from :meth:`save`'s file, for the same task ``env``."""
+        from .dqn import CHECKPOINT_KEYS
+
+        state = ckpt.load(path, kind="portdock.pbt", task=ckpt.task_fingerprint(env.unwrapped.model),
+                          keys=CHECKPOINT_KEYS + ("pbt", "pbt_rng", "lineage", "lr_history", "eval_history",
+                                                  "pbt_last"))
+        fields = json.loads(state["pbt"])
+        fields = {k: tuple(v) if isinstance(v, list) else v for k, v in fields.items()}
+        self = cls.__new__(cls)
+        self.pbt = PBTConfig(**fields)
+        self.rng = np.random.default_rng()
+        self.rng.bit_generator.state = json.loads(state["pbt_rng"])
+        self.agent = DQN.from_state_dict(state, env)
+        self.lineage = json.loads(state["lineage"])
+        self.lr_history = json.loads(state["lr_history"])
+        self.eval_history = json.loads(state["eval_history"])
+        self._last = int(state["pbt_last"])
+        return self
 
     # -- what the population found -------------------------------------------------
     def best_member(self) -> int:

@@ -10,7 +10,7 @@ Coordinates are grid coordinates ``[row, col]`` (row 0 at the top); land cell ``
 is the square ``[r - 0.5, r + 0.5] x [c - 0.5, c + 0.5]``. A route is the polyline
 through its samples, and distances to land are exact for that polyline.
 
-Introduced in chapter 9, *The final feasible route*.
+Introduced in chapter 10, *The final feasible route*.
 """
 
 from __future__ import annotations

@@ -20,6 +20,7 @@ NOTEBOOK_SECONDS = {
     "00_preface.ipynb": 7, "01_port_grid_world.ipynb": 15, "02_tabular_q_learning.ipynb": 61,
     "03_dqn.ipynb": 31, "04_double_dqn.ipynb": 26, "05_prioritized_replay.ipynb": 27,
     "06_dynamic_epsilon.ipynb": 38, "07_population_based_training.ipynb": 40,
+    "08_improved_learner.ipynb": 36, "09_wind_and_expansion.ipynb": 30, "10_final_route.ipynb": 30,
 }
 #: A notebook may take this many times its recorded time, and at least NOTEBOOK_MIN_SECONDS,
 #: before pytest-timeout fails it by name: a hung kernel then costs minutes, not the

@@ -259,3 +259,64 @@ def test_checkpoint_files_refuse_unloadable_states_and_get_a_normal_mode(tmp_pat
     empty.write_bytes(b"")
     with pytest.raises(CheckpointError, match="not a readable checkpoint"):
         checkpoint.load(empty, "x")
+
+
+def test_action_value_advice_with_equal_values_per_state_is_state_potential_shaping():
+    # Φ(s, a) = φ(s) for every action is the state potential φ (Ng et al.'s shaping) in other
+    # variables: the targets for the network differ by exactly φ(s), the greedy policies not at all
+    env = small_env()
+    cfg = dataclasses.replace(TINY, shaping=1.0, potential="distance")
+    shaped = DQN(env, cfg, seeds=[0])
+    advised = DQN(env, cfg, seeds=[0])
+    phi = shaped.potential.copy()
+    advised.potential = np.zeros_like(phi)
+    advised.advice = np.repeat(phi[:, None], 4, axis=1).astype(np.float32)
+    rng = np.random.default_rng(0)
+    s, s2 = rng.integers(0, len(phi), size=(2, 1, 64))
+    r = rng.normal(size=(1, 64)).astype(np.float32)
+    done = rng.random((1, 64)) < 0.2
+    train_r = r + cfg.gamma * phi[s2] * ~done - phi[s]  # what collect() stores under shaping
+    y_shaped = shaped.td_targets(train_r.astype(np.float32), s2, done)
+    y_advised = advised.td_targets(r, s2, done) - phi[s]  # the net's target: y - Φ(s, a)
+    np.testing.assert_allclose(y_advised, y_shaped, rtol=1e-5, atol=1e-4)
+    np.testing.assert_array_equal(advised.greedy_policies(), shaped.greedy_policies())
+
+
+def test_chart_action_values_are_the_windless_optimum_and_the_untrained_learner_follows_them():
+    env = PortDockingEnv(SMALL, wind="low", expansion_depth=0)
+    agent = DQN(env, dataclasses.replace(TINY, shaping=1.0, potential="chart_q"), seeds=[0])
+    calm = PortDockingEnv(SMALL, wind="none", expansion_depth=0)
+    q = planning.q_value_iteration(calm, TINY.gamma)
+    np.testing.assert_allclose(agent.advice, q, rtol=1e-5, atol=1e-5)
+    _set_constant_q(agent.online, [0.0, 0.0, 0.0, 0.0])  # a network that outputs nothing
+    np.testing.assert_array_equal(agent.greedy_policies()[0], q.argmax(axis=1))
+    assert np.all(agent.potential == 0)  # the reward itself is not shaped
+
+
+def test_start_share_puts_that_share_of_training_episodes_at_the_maps_starts():
+    env = small_env()
+    cfg = dataclasses.replace(TINY, exploring_starts=True, start_share=0.5)
+    agent = DQN(env, cfg, seeds=[0])
+    starts = agent.envs._starts
+    own = env.unwrapped.model.start_states()
+    assert abs(np.isin(starts, own).mean() - 0.5) < 0.05
+    with pytest.raises(ValueError, match="start_share"):
+        dataclasses.replace(cfg, start_share=1.0)
+
+
+def test_ctrl_c_finishes_the_iteration_saves_and_raises(tmp_path):
+    import os
+    import signal
+
+    env = small_env()
+    agent = DQN(env, TINY, seeds=[0])
+
+    def interrupt(a):
+        if a.step == 640:
+            os.kill(os.getpid(), signal.SIGINT)
+        return False
+
+    with pytest.raises(KeyboardInterrupt, match="640 env steps"):
+        agent.run(progress=False, checkpoint_path=tmp_path / "agent.pt", callback=interrupt)
+    assert DQN.load(tmp_path / "agent.pt", env).step == 640  # saved where it stopped
+    assert signal.getsignal(signal.SIGINT) is signal.default_int_handler  # handler restored

@@ -165,3 +165,22 @@ def test_late_moments_take_pbt_scores_before_copies_and_grid_evaluations_after()
     scores, flags = late_moments(pop, [300])
     np.testing.assert_allclose(scores, [[0.2, 0.7], [0.9, 0.98]])  # recorded before the copy at 300
     np.testing.assert_array_equal(flags, [[False, False], [True, True]])
+
+
+def test_a_saved_population_continues_exactly(tmp_path):
+    straight = _population()
+    straight.run(until=1_200, progress=False)
+    first = _population()
+    first.run(until=600, progress=False, checkpoint_path=tmp_path / "pbt.pt")
+    resumed = PBT.load(tmp_path / "pbt.pt", first.agent.env)
+    assert resumed.agent.step == 600 and resumed.pbt == first.pbt
+    resumed.run(until=1_200, progress=False)
+    assert resumed.lineage == straight.lineage and resumed.lr_history == straight.lr_history
+    strip = lambda h: {k: v for k, v in h.items() if k not in ("eval/seconds", "charts/SPS")}
+    assert [strip(h) for h in resumed.agent.histories] == [strip(h) for h in straight.agent.histories]
+
+
+def test_stop_ends_a_population_early():
+    pop = _population()
+    pop.run(until=1_200, progress=False, stop=lambda p: p.agent.step >= 400)
+    assert pop.agent.step == 400

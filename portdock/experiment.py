@@ -1,0 +1,383 @@
+"""The paper's convergence experiment as a resumable command that writes one results file.
+
+DQN, Double DQN, Double DQN + PER and the improved learner (:mod:`portdock.improved`)
+train on the same task with the same env steps per learner (member); every run's exact
+evaluations are kept. It is too long for a book build on two cores, so it runs as::
+
+    python -m portdock experiment paper --seeds 10              # the full experiment
+    python benchmarks/paper_experiment.py --seeds 10            # the same, from a checkout
+    python benchmarks/paper_experiment.py --quick               # 3 seeds, a population of 4
+
+and writes ``results/paper_experiment.json`` (``--out``): every run's history, the spec
+(task, settings, seeds), and its provenance (:func:`portdock.provenance.provenance`: the
+exact command, the commit, the learning code's hash, the machine) with the seconds. The
+work is split into *units* (one stacked :class:`portdock.dqn.DQN` of all seeds of an arm,
+or one PBT population); a unit in progress is checkpointed every ``--checkpoint-every``
+env steps, and a finished unit is written into the results file at once, so an
+interrupted experiment resumes where it stopped and loses at most one checkpoint
+interval. A results file for another task or other settings is refused with one line.
+
+:func:`load_results` reads such a file back for a chapter (with a clear
+:class:`ResultsError` if it is missing, corrupt or stale) and :func:`summarize` turns it
+into the figures the paper's Fig. 3 claim needs: steps and seconds to near-optimal
+(censored where not reached), median and IQM with bootstrap intervals, and stability.
+
+Introduced in chapter 8, *The improved learner on the marina*.
+"""
+
+from __future__ import annotations
+
+import argparse
+import dataclasses
+import json
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+
+from . import improved, stats
+from .checkpoint import atomic_write_text, task_fingerprint
+
+__all__ = ["ExperimentSpec", "run_experiment", "load_results", "summarize", "ResultsError", "main", "DEFAULT_OUT",
+           "return_curve", "units_of"]
+
+#: Where the full experiment writes its results, relative to the checkout.
+DEFAULT_OUT = Path("results") / "paper_experiment.json"
+FORMAT = 1
+
+
+class ResultsError(ValueError):
+    """A results file that cannot be used: missing, unreadable, for another task, or stale."""
+
+
+@dataclasses.dataclass(frozen=True)
+class ExperimentSpec:
+    """What the experiment runs: the task, the arms and how many learners of each."""
+
+    seeds: int = 10
+    """learners per arm (DQN, Double DQN, Double DQN + PER), stacked in one DQN"""
+    populations: int = 2
+    """PBT populations of the improved learner"""
+    members: int = 10
+    """members per population"""
+    budget: int | None = None
+    """env steps per learner (member); None: :func:`portdock.improved.default_budget`"""
+    arms: tuple = tuple(improved.LEARNERS)
+    """which arms to run"""
+    port: str = "bundled"
+    """the port: "bundled" (the marina, the paper's task) or "training" (the small harbour, for tests)"""
+    wind: str = "medium"
+    wind_seed: int = 0
+    collision: float = improved.PAPER_COLLISION
+    potential: str | None = None
+    """the help from the chart (``DQNConfig.potential``; None: the preset's); "none" = no shaping"""
+    epsilon: str | None = None
+    """the ε schedule of every arm (``DQNConfig.epsilon``; None: each arm's own)"""
+
+    def __post_init__(self):
+        object.__setattr__(self, "arms", tuple(self.arms))
+        for name in self.arms:
+            improved.check_learner(name)
+        for name in ("seeds", "populations", "members"):
+            v = getattr(self, name)
+            if isinstance(v, bool) or not isinstance(v, int) or v < 1:
+                raise ValueError(f"{name} must be a positive whole number, got {v!r}")
+        if self.members < 2:
+            raise ValueError(f"a PBT population needs at least 2 members, got {self.members}")
+        if self.budget is not None and (isinstance(self.budget, bool) or not isinstance(self.budget, int)
+                                        or self.budget < 1):
+            raise ValueError(f"budget must be a positive number of env steps, got {self.budget!r}")
+
+    def env(self):
+        """The task."""
+        from . import maps
+
+        if self.port not in ("bundled", "training"):
+            raise ValueError(f"port must be 'bundled' or 'training', got {self.port!r}")
+        pm = maps.bundled() if self.port == "bundled" else maps.training_harbour()
+        return improved.paper_task(pm, wind=self.wind, wind_seed=self.wind_seed, collision=self.collision)
+
+    def config(self, arm: str, port_map):
+        """The arm's :class:`DQNConfig` on this task."""
+        changes = {}
+        if self.budget is not None:
+            changes["total_steps"] = self.budget
+        if self.potential == "none":
+            changes["shaping"] = 0.0
+        elif self.potential is not None:
+            changes["potential"] = self.potential
+        if self.epsilon is not None:
+            changes["epsilon"] = self.epsilon
+        return improved.learner_config(arm, port_map, **changes)
+
+    def pbt(self, population: int):
+        """The PBT settings of population ``population``."""
+        return improved.improved_pbt(population, members=self.members)
+
+
+def units_of(spec: ExperimentSpec) -> list[tuple[str, str, list]]:
+    """``(unit name, arm, seeds)`` for every unit of work, in the order they run."""
+    units = []
+    for arm in spec.arms:
+        if arm == "improved":
+            units += [(f"improved/pop{p}", arm, [p]) for p in range(spec.populations)]
+        else:
+            units.append((arm, arm, list(range(spec.seeds))))
+    return units
+
+
+def return_curve(history: dict) -> list:
+    """Mean training-episode return in each window between two evaluations (env's own reward)."""
+    ends = np.asarray(history["eval/step"], dtype=float)
+    steps = np.asarray(history["charts/episode_step"], dtype=float)
+    rets = np.asarray(history["charts/episodic_return"], dtype=float)
+    out, lo = [], 0.0
+    for hi in ends:
+        sel = (steps > lo) & (steps <= hi)
+        out.append(float(rets[sel].mean()) if sel.any() else None)
+        lo = hi
+    return out
+
+
+def _compact(history: dict) -> dict:
+    """The history as the results file keeps it: evaluations, and the returns per window."""
+    keep = {k: v for k, v in history.items() if k.startswith("eval/") or k in ("charts/learning_rate",
+                                                                                  "charts/epsilon")}
+    keep["return_curve"] = return_curve(history)
+    return keep
+
+
+def _spec_record(spec: ExperimentSpec, env) -> dict:
+    pm = env.unwrapped.port_map
+    return {"spec": dataclasses.asdict(spec),
+            "task": {"fingerprint": task_fingerprint(env.unwrapped.model), "map": pm.name,
+                     "water_cells": int(np.asarray(pm.water).sum()), "wind": spec.wind, "wind_seed": spec.wind_seed,
+                     "collision": spec.collision, "expansion_depth": env.unwrapped.expansion_depth},
+            "configs": {arm: json.loads(spec.config(arm, pm).to_json()) for arm in spec.arms},
+            "pbt": {f"pop{p}": dataclasses.asdict(spec.pbt(p)) for p in range(spec.populations)}}
+
+
+def _read(path: Path) -> dict:
+    try:
+        data = json.loads(path.read_text())
+    except (OSError, json.JSONDecodeError) as err:
+        raise ResultsError(f"cannot read the results file {path} ({type(err).__name__}: {err}); "
+                           "run the experiment again or restore the file") from None
+    if not isinstance(data, dict) or data.get("experiment") != "paper" or data.get("format") != FORMAT:
+        raise ResultsError(f"{path} is not a results file of this experiment (format {FORMAT})")
+    return data
+
+
+def run_experiment(spec: ExperimentSpec = ExperimentSpec(), out=DEFAULT_OUT, checkpoint_every: int = 25_000,
+                   progress: bool = True, argv=None, fresh: bool = False) -> dict:
+    """Run (or resume) the experiment and return the results written to ``out``.
+
+    Finished units already in ``out`` are kept; a unit with a checkpoint next to ``out``
+    (``<out>.ckpt/``) continues from it. ``fresh=True`` starts over (the old file is
+    replaced only when the first unit finishes).
+    """
+    from tqdm.auto import tqdm
+
+    from .provenance import provenance
+
+    out = Path(out)
+    env = spec.env()
+    record = json.loads(json.dumps(_spec_record(spec, env)))  # as the file holds it (tuples as lists)
+    prov = provenance(argv)
+    results = None
+    if out.exists() and not fresh:
+        old = _read(out)
+        for key in ("spec", "task", "configs", "pbt"):
+            if old.get(key) != record[key]:
+                raise ResultsError(f"{out} holds results of another {key} ({'task' if key == 'task' else 'settings'}); "
+                                   "pass --fresh to start over, or --out for another file")
+        if old["provenance"]["source_hash"] != prov["source_hash"]:
+            raise ResultsError(f"{out} was computed by other learning code (source hash "
+                               f"{old['provenance']['source_hash']}, now {prov['source_hash']}); pass --fresh to recompute")
+        results = old
+    if results is None:
+        results = {"experiment": "paper", "format": FORMAT, **record, "units": {}, "complete": False,
+                   "provenance": {**prov, "seconds": 0.0, "started": time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime())}}
+    ckpt_dir = out.with_name(out.name + ".ckpt")
+    if fresh and ckpt_dir.is_dir():  # checkpoints of the run being replaced
+        for stale in ckpt_dir.glob("*.pt"):
+            stale.unlink()
+    todo = [u for u in units_of(spec) if u[0] not in results["units"]]
+    bar = tqdm(total=len(units_of(spec)), initial=len(units_of(spec)) - len(todo), desc="experiment", unit="unit",
+               disable=not progress)
+    pm = env.unwrapped.port_map
+    for name, arm, seeds in todo:
+        bar.set_postfix(unit=name)
+        cfg = spec.config(arm, pm)
+        path = ckpt_dir / (name.replace("/", "-") + ".pt")
+        t0 = time.perf_counter()
+        trained = improved.train(env, arm, seeds, config=cfg, pbt=spec.pbt(seeds[0]) if arm == "improved" else None,
+                                 progress=progress, checkpoint_path=path, checkpoint_every=checkpoint_every,
+                                 resume=True)
+        agent = trained.agent.agent if arm == "improved" else trained.agent
+        unit = {"arm": arm, "seeds": agent.seeds, "wall": round(time.perf_counter() - t0, 2),
+                "seconds": round(agent.seconds, 2), "histories": [_compact(h) for h in agent.histories]}
+        if arm == "improved":
+            unit["pbt"] = {k: trained.extra[k] for k in ("lineage", "lr_history", "eval_history")}
+        results["units"][name] = unit
+        results["provenance"]["seconds"] = round(results["provenance"]["seconds"] + unit["wall"], 2)
+        results["provenance"]["command"] = prov["command"]
+        results["complete"] = len(results["units"]) == len(units_of(spec))
+        if results["complete"]:
+            results["provenance"]["finished"] = time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime())
+        atomic_write_text(out, json.dumps(results))
+        path.unlink(missing_ok=True)
+        bar.update(1)
+    bar.close()
+    if ckpt_dir.is_dir() and not any(ckpt_dir.iterdir()):
+        ckpt_dir.rmdir()
+    return results
+
+
+def load_results(path=DEFAULT_OUT, check_source: bool = True, task=None) -> dict:
+    """Read a results file; :class:`ResultsError` if missing, corrupt, incomplete, stale or for another task.
+
+    ``check_source`` compares the recorded learning-code hash with the package's;
+    ``task``, an env, must have the recorded task fingerprint.
+    """
+    from .provenance import source_hash
+
+    path = Path(path)
+    if not path.is_file():
+        raise ResultsError(f"no results file at {path}; run `python -m portdock experiment paper` "
+                           "(or benchmarks/paper_experiment.py) to make it")
+    data = _read(path)
+    if not data.get("complete"):
+        raise ResultsError(f"{path} holds an unfinished experiment ({len(data.get('units', {}))} units); "
+                           "run the same command again to finish it")
+    if check_source and data["provenance"]["source_hash"] != source_hash():
+        raise ResultsError(f"{path} was computed by other learning code (source hash "
+                           f"{data['provenance']['source_hash']}, the package's is {source_hash()}); "
+                           "run the experiment again")
+    if task is not None and data["task"]["fingerprint"] != task_fingerprint(task.unwrapped.model):
+        raise ResultsError(f"{path} holds results for another task (map, wind, expansion or rewards)")
+    return data
+
+
+def arm_histories(results: dict) -> dict:
+    """``{arm: [history, ...]}`` over all units of each arm, in the order of :data:`improved.LEARNERS`."""
+    out = {}
+    for unit in results["units"].values():
+        out.setdefault(unit["arm"], []).extend(unit["histories"])
+    return {a: out[a] for a in improved.LEARNERS if a in out}
+
+
+def summarize(results: dict, confidence: float = 0.95) -> dict:
+    """Per arm: runs, reached, steps and seconds to near-optimal, stability (see :mod:`portdock.stats`).
+
+    Seconds are the training wall clock of the stacked unit a run belonged to (all its
+    learners trained together) at the evaluation where the run counted; ``per_learner_s``
+    divides it by the learners in the unit.
+    """
+    out = {}
+    units_by_arm = {}
+    for unit in results["units"].values():
+        units_by_arm.setdefault(unit["arm"], []).append(unit)
+    for arm in [a for a in improved.LEARNERS if a in units_by_arm]:
+        hs, per = [], []
+        for unit in units_by_arm[arm]:
+            hs += unit["histories"]
+            per += [len(unit["histories"])] * len(unit["histories"])
+        steps, reached = stats.steps_to_threshold(hs, "step")
+        secs, _ = stats.steps_to_threshold(hs, "seconds")
+        stab = [stats.stability(h) for h in hs]
+        kept = np.array([s.kept for s in stab])
+        entry = {"label": improved.LEARNERS[arm], "runs": len(hs), "reached": int(reached.sum()),
+                 "steps": steps.tolist(), "seconds": secs.tolist(),
+                 "per_learner_s": (secs / np.array(per)).tolist(),
+                 "median_steps": stats.bootstrap_ci(steps, confidence=confidence),
+                 "iqm_steps": stats.bootstrap_ci(steps, stats.iqm, confidence=confidence),
+                 "median_seconds": stats.bootstrap_ci(secs, confidence=confidence),
+                 "kept": float(np.nanmedian(kept)) if np.isfinite(kept).any() else float("nan"),
+                 "final_spread": float(np.median([s.final_spread for s in stab])),
+                 "final_score": float(np.median([s.final_score for s in stab]))}
+        if arm == "improved":
+            best, median = [], []
+            for unit in units_by_arm[arm]:
+                st, _ = stats.steps_to_threshold(unit["histories"], "step")
+                best.append(float(np.min(st)))
+                median.append(stats.censored_median(st))
+            entry["population_best_steps"], entry["population_median_steps"] = best, median
+        out[arm] = entry
+    return out
+
+
+def _parser() -> argparse.ArgumentParser:
+    p = argparse.ArgumentParser(prog="python -m portdock experiment",
+                                description="Run (or resume) the paper's convergence experiment and write "
+                                            "one results file.")
+    p.add_argument("name", nargs="?", default="paper", choices=["paper"], help="the experiment (only 'paper')")
+    p.add_argument("--seeds", type=int, default=10, help="learners per baseline arm (default 10)")
+    p.add_argument("--populations", type=int, default=2, help="PBT populations of the improved learner (default 2)")
+    p.add_argument("--members", type=int, default=10, help="members per population (default 10)")
+    p.add_argument("--budget", type=int, default=None, help="env steps per learner (default: the port's budget)")
+    p.add_argument("--arms", default=",".join(improved.LEARNERS),
+                   help=f"comma-separated arms (default all: {','.join(improved.LEARNERS)})")
+    p.add_argument("--potential", choices=["chart_q", "chart", "distance", "none"], default=None,
+                   help="the help from the chart (default the preset's)")
+    p.add_argument("--epsilon", choices=["linear", "exponential", "paper"], default=None,
+                   help="the ε schedule of every arm (default each arm's own: eq. 7 for the improved learner)")
+    p.add_argument("--quick", action="store_true", help="3 seeds per arm and one population of 4 members")
+    p.add_argument("--out", type=Path, default=None, help=f"results file (default {DEFAULT_OUT})")
+    p.add_argument("--checkpoint-every", type=int, default=25_000, help="env steps between checkpoints of a unit")
+    p.add_argument("--fresh", action="store_true", help="start over instead of resuming --out")
+    p.add_argument("--no-progress", action="store_true", help="hide the progress bars")
+    return p
+
+
+def main(argv=None, prog: str = "python -m portdock experiment") -> int:
+    """The ``experiment`` command; returns the exit status (2 on bad input, one line on stderr).
+
+    ``prog`` is how the command is written in the results' provenance.
+    """
+    import torch
+
+    argv = list(sys.argv[1:] if argv is None else argv)
+    args = _parser().parse_args(argv)
+    torch.set_num_threads(1)
+    try:
+        if args.quick:
+            args.seeds, args.populations, args.members = 3, 1, 4
+        spec = ExperimentSpec(seeds=args.seeds, populations=args.populations, members=args.members,
+                              budget=args.budget, arms=tuple(a for a in args.arms.split(",") if a),
+                              potential=args.potential, epsilon=args.epsilon)
+        if args.checkpoint_every < 1:
+            raise ValueError(f"--checkpoint-every must be a positive number of env steps, got {args.checkpoint_every}")
+        out = args.out or (DEFAULT_OUT.with_name("paper_experiment_quick.json") if args.quick else DEFAULT_OUT)
+        if out.exists() and out.is_dir():
+            raise ValueError(f"--out {out} is a folder; give a file name such as results/paper_experiment.json")
+        t0 = time.perf_counter()
+        results = run_experiment(spec, out, args.checkpoint_every, progress=not args.no_progress,
+                                 argv=[prog, *argv], fresh=args.fresh)
+    except KeyboardInterrupt as err:
+        print(f"portdock: interrupted ({err or 'Ctrl-C'}); run the same command again to resume", file=sys.stderr)
+        return 130
+    except (ValueError, OSError) as err:
+        print(f"portdock: error: {err}", file=sys.stderr)
+        return 2
+    print(f"wrote {out} in {time.perf_counter() - t0:.0f} s")
+    print(format_summary(summarize(results)))
+    return 0
+
+
+def _fmt_steps(v: float) -> str:
+    return "not reached" if not np.isfinite(v) else f"{v / 1000:.0f} k"
+
+
+def format_summary(summary: dict) -> str:
+    """A table of :func:`summarize`'s figures."""
+    lines = [f"{'arm':18s} {'reached':>8s} {'median steps [95% CI]':>28s} {'IQM steps':>10s} "
+             f"{'median s':>9s} {'kept':>6s} {'spread':>7s}"]
+    for s in summary.values():
+        m, q, sec = s["median_steps"], s["iqm_steps"], s["median_seconds"]
+        ci = f"{_fmt_steps(m.value)} [{_fmt_steps(m.low)}, {_fmt_steps(m.high)}]"
+        lines.append(f"{s['label']:18s} {s['reached']:>3d}/{s['runs']:<4d} {ci:>28s} {_fmt_steps(q.value):>10s} "
+                     f"{(f'{sec.value:.0f}' if np.isfinite(sec.value) else '-'):>9s} {s['kept']:6.2f} "
+                     f"{s['final_spread']:7.3f}")
+    return "\n".join(lines)

@@ -1,0 +1,107 @@
+"""The convergence experiment: resumable, refuses foreign results, and results that match the code."""
+
+import json
+from pathlib import Path
+
+import pytest
+
+from portdock import experiment
+from portdock.provenance import provenance, source_hash
+
+RESULTS = Path(__file__).resolve().parents[1] / "results"
+TINY = experiment.ExperimentSpec(seeds=2, populations=1, members=2, budget=800, port="training",
+                                 arms=("dqn", "improved"))
+
+
+def _strip(results):
+    return {name: [{k: v for k, v in h.items() if k != "eval/seconds"} for h in u["histories"]]
+            for name, u in results["units"].items()}
+
+
+def _small(monkeypatch):
+    # the tiny spec's learners: a small network and an evaluation every 400 steps
+    real = experiment.ExperimentSpec.config
+    monkeypatch.setattr(experiment.ExperimentSpec, "config",
+                        lambda self, arm, pm: real(self, arm, pm).__class__(
+                            **{**real(self, arm, pm).__dict__, "hidden": (16,), "n_envs": 4, "eval_every": 400,
+                               "learning_starts": 200, "buffer_size": 1_000}))
+    monkeypatch.setattr(experiment.ExperimentSpec, "pbt",
+                        lambda self, p: experiment.improved.improved_pbt(p, members=self.members, interval=50))
+
+
+def test_the_experiment_writes_its_results_with_provenance_and_resumes(tmp_path, monkeypatch):
+    _small(monkeypatch)
+    out = tmp_path / "r.json"
+    full = experiment.run_experiment(TINY, out, progress=False, argv=["python -m portdock", "experiment", "x"])
+    data = json.loads(out.read_text())
+    assert data["complete"] and set(data["units"]) == {"dqn", "improved/pop0"}
+    assert data["provenance"]["source_hash"] == source_hash() and data["provenance"]["command"].endswith("experiment x")
+    assert len(data["units"]["dqn"]["histories"]) == 2 and "return_curve" in data["units"]["dqn"]["histories"][0]
+    # an interrupted run: the file lost its last unit; running again redoes only that one, identically
+    del data["units"]["improved/pop0"]
+    data["complete"] = False
+    out.write_text(json.dumps(data))
+    with pytest.raises(experiment.ResultsError, match="unfinished"):
+        experiment.load_results(out)
+    resumed = experiment.run_experiment(TINY, out, progress=False)
+    assert _strip(resumed) == _strip(full)
+    assert experiment.load_results(out)["complete"]
+    summary = experiment.summarize(resumed)
+    assert set(summary) == {"dqn", "improved"} and summary["dqn"]["runs"] == 2
+    assert "population_best_steps" in summary["improved"]
+
+
+def test_results_of_another_task_or_of_other_code_are_refused(tmp_path, monkeypatch):
+    _small(monkeypatch)
+    out = tmp_path / "r.json"
+    experiment.run_experiment(TINY, out, progress=False)
+    other = experiment.ExperimentSpec(**{**TINY.__dict__, "wind_seed": 3})
+    with pytest.raises(experiment.ResultsError, match="another spec|another task"):
+        experiment.run_experiment(other, out, progress=False)
+    data = json.loads(out.read_text())
+    data["provenance"]["source_hash"] = "0" * 16
+    out.write_text(json.dumps(data))
+    with pytest.raises(experiment.ResultsError, match="other learning code"):
+        experiment.load_results(out)
+    out.write_text("{not json")
+    with pytest.raises(experiment.ResultsError, match="cannot read"):
+        experiment.load_results(out)
+    with pytest.raises(experiment.ResultsError, match="no results file"):
+        experiment.load_results(tmp_path / "absent.json")
+
+
+def test_bad_experiment_arguments_are_one_line(capsys, tmp_path):
+    assert experiment.main(["paper", "--arms", "dqn,ppo", "--out", str(tmp_path / "x.json")]) == 2
+    assert "unknown learner 'ppo'" in capsys.readouterr().err
+    assert experiment.main(["paper", "--seeds", "0", "--out", str(tmp_path / "x.json")]) == 2
+    assert "seeds must be a positive" in capsys.readouterr().err
+    assert not (tmp_path / "x.json").exists()
+
+
+def test_provenance_names_the_command_without_paths():
+    p = provenance(["python benchmarks/paper_experiment.py", "--seeds", "10"])
+    assert p["command"] == "python benchmarks/paper_experiment.py --seeds 10"
+    assert set(p["machine"]) >= {"cpu", "cores", "python", "torch", "numpy"}
+    assert len(p["source_hash"]) == 16
+
+
+def test_committed_results_match_the_learning_code():
+    # results computed by other learning code must be recomputed, not left in the book
+    assert (RESULTS / "paper_experiment.json").is_file(), "results/paper_experiment.json is missing"
+    files = [RESULTS / "paper_experiment.json", *sorted(RESULTS.glob("help_*.json")), *sorted(RESULTS.glob("eq7.json")),
+             *sorted(RESULTS.glob("unseen_ports.json"))]
+    for path in files:
+        data = json.loads(path.read_text())
+        assert data["provenance"]["source_hash"] == source_hash(), (
+            f"{path.name} was computed by other learning code ({data['provenance']['source_hash']}, now "
+            f"{source_hash()}): run `{data['provenance']['command']}` again")
+
+
+def test_the_source_hash_ignores_documentation_and_sees_code():
+    from portdock.provenance import _code_only
+
+    base = 'def f(x):\n    """Doc."""\n    return x + 1\n\nTABLE_II = ("a",)\n'
+    same = 'def f(x):\n    """Other words."""\n    # a comment\n    return x + 1\n\nTABLE_II = ("b", "c")\n'
+    other = 'def f(x):\n    """Doc."""\n    return x + 2\n\nTABLE_II = ("a",)\n'
+    assert _code_only(base) == _code_only(same)
+    assert _code_only(base) != _code_only(other)

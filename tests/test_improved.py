@@ -1,0 +1,101 @@
+"""The assembled learner: its arms, its preset and Table II, its budget, training and the cache."""
+
+import dataclasses
+
+import numpy as np
+import pytest
+
+from portdock import improved, maps
+from portdock.cache import AgentCache
+
+TABLE_II_NAMES = {"minibatch", "replay memory size", "discount factor", "initial learning rate",
+                  "initial exploration", "iterations in model update", "parallel nodes", "α", "β"}
+
+
+def test_table_ii_names_every_value_and_says_why_where_changed():
+    assert {row.parameter for row in improved.TABLE_II} == TABLE_II_NAMES
+    for row in improved.TABLE_II:
+        assert row.why and (row.kept == (row.paper == row.here) or row.parameter == "parallel nodes")
+    cfg, pbt = improved.learner_config("improved"), improved.improved_pbt()
+    rows = {r.parameter: r for r in improved.TABLE_II}
+    assert str(cfg.batch_size) == rows["minibatch"].here
+    assert cfg.alpha == cfg.beta == 0.5 and cfg.epsilon_start == 1.0
+    assert f"{cfg.buffer_size:,}".replace(",", " ") == rows["replay memory size"].here
+    assert str(cfg.gamma) == rows["discount factor"].here
+    assert pbt.members == 10 and pbt.truncation == 0.2 and pbt.perturb == (0.8, 1.2) and pbt.eval_episodes == 10
+    assert pbt.lr_range == (1e-4, 1e-3) and rows["initial learning rate"].here == "1e-4 .. 1e-3"
+    assert pbt.ranking == "returns" and f"{pbt.interval:,}".replace(",", " ") == rows["iterations in model update"].here
+
+
+def test_the_arms_differ_only_in_what_the_paper_changes():
+    configs = {a: improved.learner_config(a) for a in improved.LEARNERS}
+    base = dataclasses.asdict(configs["ddqn_per"])
+    diffs = {a: {k for k, v in dataclasses.asdict(c).items() if base[k] != v} for a, c in configs.items()}
+    assert diffs == {"dqn": {"double", "prioritized"}, "ddqn": {"prioritized"}, "ddqn_per": set(),
+                     "improved": {"epsilon"}}
+    assert configs["improved"].epsilon == "paper" and configs["dqn"].double is False
+
+
+def test_unknown_learner_is_one_clear_line():
+    with pytest.raises(ValueError, match="unknown learner 'ppo'; choose one of dqn, ddqn, ddqn_per, improved"):
+        improved.learner_config("ppo")
+
+
+def test_budget_grows_with_the_water_cells():
+    small, marina = maps.training_harbour(), maps.bundled()
+    assert improved.default_budget(small) == 60_000 + 100 * int(small.water.sum())
+    assert improved.default_budget(marina) > improved.default_budget(small)
+    assert improved.learner_config("dqn", marina).total_steps == improved.default_budget(marina)
+
+
+def test_paper_task_is_the_marina_under_medium_wind_with_the_rule_and_a_large_collision_penalty():
+    env = improved.paper_task()
+    m = env.unwrapped.model
+    assert m.port_map.name == maps.bundled().name and m.rewards.collision == -50.0
+    assert set(m.wind.levels) == {"medium"} and m.depth == 3
+
+
+def _tiny(**kw):
+    base = dict(total_steps=1_200, learning_starts=200, eval_every=400, n_envs=4, hidden=(16,), buffer_size=2_000)
+    return improved.learner_config("improved", **{**base, **kw})
+
+
+def test_train_runs_every_arm_and_stop_best_stops_at_the_first_that_counts():
+    env = improved.paper_task(maps.training_harbour())
+    for arm in ("dqn", "ddqn_per"):
+        t = improved.train(env, arm, [0, 1], config=dataclasses.replace(_tiny(), **improved.ARM_CHANGES[arm]),
+                           progress=False)
+        assert t.policies.shape == (2, env.unwrapped.model.n_states) and len(t.histories) == 2
+    pbt = improved.improved_pbt(members=3, interval=50)
+    t = improved.train(env, "improved", [5], config=_tiny(), pbt=pbt, progress=False)
+    assert len(t.histories) == 3 and t.agent.pbt.seed == 5 and t.extra["schedule"][0][0] == 0
+    with pytest.raises(ValueError, match="one population per call"):
+        improved.train(env, "improved", [0, 1], config=_tiny(), pbt=pbt, progress=False)
+
+
+def test_train_cached_trains_once_and_rescores_what_it_loads(tmp_path):
+    env = improved.paper_task(maps.training_harbour())
+    cache = AgentCache(tmp_path)
+    cfg = dataclasses.replace(_tiny(), **improved.ARM_CHANGES["ddqn"])
+    first = improved.train_cached(env, "ddqn", [0], config=cfg, progress=False, cache=cache)
+    assert first.agent is not None and len(list(tmp_path.glob("*.pt"))) == 1
+    again = improved.train_cached(env, "ddqn", [0], config=cfg, progress=False, cache=cache)
+    assert again.agent is None  # from the cache
+    np.testing.assert_array_equal(again.policies, first.policies)
+    # an entry whose policies no longer score what was stored is retrained, with a warning
+    key = next(tmp_path.glob("*.pt")).stem
+    entry = cache.load(key)
+    cache.store(key, entry["policies"], [s + 0.5 for s in entry["scores"]], entry["histories"])
+    with pytest.warns(UserWarning, match="training again"):
+        third = improved.train_cached(env, "ddqn", [0], config=cfg, progress=False, cache=cache)
+    assert third.agent is not None
+
+
+def test_an_unwritable_cache_warns_and_still_trains(tmp_path):
+    env = improved.paper_task(maps.training_harbour())
+    blocker = tmp_path / "not-a-folder"
+    blocker.write_text("")
+    cfg = dataclasses.replace(_tiny(total_steps=400), **improved.ARM_CHANGES["dqn"])
+    with pytest.warns(UserWarning, match="not a folder"):
+        t = improved.train_cached(env, "dqn", [0], config=cfg, progress=False, cache=AgentCache(blocker))
+    assert t.agent is not None
