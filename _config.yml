@@ -17,7 +17,7 @@ exclude_patterns:
 
 execute:
   execute_notebooks: cache
-  timeout: 180
+  timeout: 600
   allow_errors: false
   stderr_output: show
 

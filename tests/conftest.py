@@ -14,13 +14,13 @@ from portdock import PortDockingEnv, PortMap
 
 # -- a time limit per notebook -------------------------------------------------------------
 #: Seconds each notebook took in the fast budget (``PORTDOCK_FAST=1``) through nbmake, from
-#: the ``--durations`` table that ``make test`` prints (a 2-core x86_64 machine shared with
-#: two other jobs). Refresh them from that table when a chapter's budget changes.
+#: the ``--durations`` table that ``make test`` prints (a 2-core x86_64 machine, while a
+#: benchmark ran beside it). Refresh them from that table when a chapter's budget changes.
 NOTEBOOK_SECONDS = {
-    "00_preface.ipynb": 7, "01_port_grid_world.ipynb": 15, "02_tabular_q_learning.ipynb": 61,
-    "03_dqn.ipynb": 31, "04_double_dqn.ipynb": 26, "05_prioritized_replay.ipynb": 27,
-    "06_dynamic_epsilon.ipynb": 38, "07_population_based_training.ipynb": 40,
-    "08_improved_learner.ipynb": 36, "09_wind_and_expansion.ipynb": 30, "10_final_route.ipynb": 30,
+    "00_preface.ipynb": 8, "01_port_grid_world.ipynb": 9, "02_tabular_q_learning.ipynb": 24,
+    "03_dqn.ipynb": 12, "04_double_dqn.ipynb": 15, "05_prioritized_replay.ipynb": 21,
+    "06_dynamic_epsilon.ipynb": 25, "07_population_based_training.ipynb": 19,
+    "08_improved_learner.ipynb": 27, "09_wind_and_expansion.ipynb": 28, "10_final_route.ipynb": 24,
 }
 #: A notebook may take this many times its recorded time, and at least NOTEBOOK_MIN_SECONDS,
 #: before pytest-timeout fails it by name: a hung kernel then costs minutes, not the
