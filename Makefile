@@ -4,7 +4,7 @@ VENV   := .venv
 BIN    := $(VENV)/bin
 STAMP  := $(VENV)/.installed
 
-.PHONY: book test unit notebooks benchmarks clean
+.PHONY: book test unit notebooks benchmarks browser clean
 
 $(STAMP): requirements.txt pyproject.toml
 	test -x $(BIN)/python || $(PYTHON) -m venv $(VENV)
@@ -32,6 +32,25 @@ test: $(STAMP)
 
 unit: $(STAMP)
 	OMP_NUM_THREADS=1 $(BIN)/python -m pytest tests --timeout=$(TEST_TIMEOUT) -q
+
+## browser: every page of the rendered book in headless Chromium (Debian's package
+## `chromium`, never a browser of Playwright's own), online and with the network blocked:
+## no console error, no failed or external request, images shown, formulas typeset, no
+## traceback, prev/next links, animations that step, click-to-enlarge. Screenshots go to
+## _build/browser/. It tests the html folder HTML (or PORTDOCK_HTML; default _build/html:
+## run `make book` first), e.g. `make browser HTML=elsewhere/_build/html`.
+HTML ?= $(if $(PORTDOCK_HTML),$(PORTDOCK_HTML),_build/html)
+BROWSER_STAMP := $(VENV)/.installed-browser
+BROWSER_TIMEOUT ?= 300
+
+$(BROWSER_STAMP): $(STAMP) requirements-browser.txt
+	$(BIN)/python -m pip install --quiet -r requirements-browser.txt
+	touch $(BROWSER_STAMP)
+
+browser: $(BROWSER_STAMP)
+	PORTDOCK_BROWSER=1 PORTDOCK_HTML="$(HTML)" $(BIN)/python -m pytest tests/browser \
+		--confcutdir=tests/browser \
+		-p no:cacheprovider --timeout=$(BROWSER_TIMEOUT) -q -s
 
 benchmarks: $(STAMP)
 	$(BIN)/python benchmarks/env_throughput.py

@@ -21,3 +21,6 @@ parts:
       - file: book/08_improved_learner
       - file: book/09_wind_and_expansion
       - file: book/10_final_route
+  - caption: Reference
+    chapters:
+      - file: book/glossary

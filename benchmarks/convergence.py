@@ -42,22 +42,20 @@ from __future__ import annotations
 
 import argparse
 import dataclasses
-import os
-import platform
-import sys
 import time
-from pathlib import Path
 
 import numpy as np
 import torch
 
-sys.path.insert(0, str(Path(__file__).resolve().parents[1]))  # run from a checkout
-import portdock  # noqa: E402
-from portdock import maps  # noqa: E402
-from portdock.dqn import DQN, LARGE_PORT, DQNConfig, book_config, first_near_optimal  # noqa: E402
-from portdock.evaluation import CONSECUTIVE, Scorer  # noqa: E402  (3 evaluations in a row)
-from portdock.qlearning import QLearningConfig, train_q_learning  # noqa: E402
-from portdock.schedules import ConstantSchedule, LinearSchedule  # noqa: E402
+import portdock
+from portdock import maps
+from portdock.bench import TimedScorer, censored_median, censored_summary, header, load
+from portdock.bench import table as report_table
+from portdock.bench import run_outcome as outcome
+from portdock.dqn import DQN, LARGE_PORT, DQNConfig, book_config, first_near_optimal
+from portdock.evaluation import CONSECUTIVE, Scorer  # CONSECUTIVE: 3 evaluations in a row
+from portdock.qlearning import QLearningConfig, train_q_learning
+from portdock.schedules import ConstantSchedule, LinearSchedule
 
 WIND = "medium"
 
@@ -71,55 +69,6 @@ LEARNERS = {
 }
 #: The target set for Double DQN + PER (printed, not checked).
 TARGET_SECONDS, TARGET_STEPS = 60.0, 200_000
-
-
-def load() -> str:
-    """The 1-minute load average, to read next to a timing."""
-    return f"{os.getloadavg()[0]:.1f}"
-
-
-class TimedScorer:
-    """A :class:`Scorer` that notes the clock and the verdict at every call.
-
-    ``marks[i]`` is ``(wall, cpu, eval_wall, eval_cpu)`` at the end of call ``i``: seconds
-    since :meth:`start` and the part of them spent in this scorer.
-    """
-
-    def __init__(self, scorer: Scorer):
-        self.scorer = scorer
-        self.start()
-
-    def start(self) -> None:
-        self.w0, self.c0 = time.perf_counter(), time.process_time()
-        self.eval_wall = self.eval_cpu = 0.0
-        self.marks = []
-
-    def __call__(self, policy):
-        w, c = time.perf_counter(), time.process_time()
-        result = self.scorer(policy)
-        w1, c1 = time.perf_counter(), time.process_time()
-        self.eval_wall += w1 - w
-        self.eval_cpu += c1 - c
-        self.marks.append((w1 - self.w0, c1 - self.c0, self.eval_wall, self.eval_cpu))
-        return result
-
-
-def outcome(steps, updates, scores, hits, marks, train_seconds, end_step) -> dict:
-    """One run's figures from its per-evaluation records."""
-    worst = np.array([np.min(s) for s in scores])
-    mean = np.array([np.mean(s) for s in scores])
-    best = int(np.lexsort((mean, worst))[-1])  # the best worst start; ties go to the better mean
-    out = {"reached": False, "best": float(worst[best]), "best_mean": float(mean[best]),
-           "best_scores": np.round(scores[best], 3).tolist(),
-           "best_step": int(steps[best]), "end_step": int(end_step), "load": load(),
-           "end_wall": marks[-1][0] if marks else float("nan")}
-    hit = first_near_optimal({"eval/near_optimal": hits, "eval/step": steps, "eval/updates": updates,
-                              "eval/seconds": train_seconds}, CONSECUTIVE)
-    if hit is not None:
-        i = hit["index"]
-        out.update(reached=True, step=int(hit["step"]), updates=int(hit["updates"]), train_s=float(hit["seconds"]),
-                   wall_s=marks[i][0], cpu_s=marks[i][1])
-    return out
 
 
 # -- the learners ------------------------------------------------------------------
@@ -145,10 +94,9 @@ def dqn_config(learner: str, budget: int, eval_every: int, overrides: dict) -> D
 def run_dqn(env, cfg: DQNConfig, seeds: list[int]) -> tuple[list[dict], dict]:
     """Train ``seeds`` in one :class:`DQN` object until all count or the budget ends."""
     w, c = time.perf_counter(), time.process_time()
-    agent = DQN(env, cfg, seeds=seeds)
+    timed = TimedScorer(Scorer(env, horizon=cfg.max_episode_steps))
+    agent = DQN(env, cfg, seeds=seeds, scorer=timed)
     setup = time.perf_counter() - w, time.process_time() - c
-    timed = TimedScorer(agent.scorer)
-    agent.scorer = timed
     timed.start()
     agent.run(progress=False, stop_when_near_optimal=True)
     total = {"wall_s": time.perf_counter() - timed.w0, "cpu_s": time.process_time() - timed.c0,
@@ -156,34 +104,16 @@ def run_dqn(env, cfg: DQNConfig, seeds: list[int]) -> tuple[list[dict], dict]:
              "load": load()}
     M, results = len(seeds), []
     for m, h in enumerate(agent.histories):
-        marks = timed.marks[m::M]  # the scorer is called once per member per evaluation
+        marks = timed.marks[m::M]  # one mark per member per evaluation (all at the end of the one call)
         results.append(outcome(h["eval/step"], h["eval/updates"], h["eval/score"], h["eval/near_optimal"],
                                marks, h["eval/seconds"], agent.step))
     return results, total
 
 
 # -- the report --------------------------------------------------------------------
-def censored(values: list[float | None]) -> tuple[float, float, float]:
-    """Median, min and max where ``None`` (not reached) is slower than everything else."""
-    x = np.sort([np.inf if v is None else v for v in values])
-    n = len(x)
-    med = x[n // 2] if n % 2 else 0.5 * (x[n // 2 - 1] + x[n // 2])
-    return med, x[0], x[-1]
-
-
-def fmt(value: float, kind: str) -> str:
-    if not np.isfinite(value):
-        return "n.r."
-    if kind == "int":
-        return f"{value:,.0f}"
-    return f"{value:.1f}"
-
-
 def summary_cells(runs: list[dict], key: str, kind: str) -> str:
-    med, lo, hi = censored([r[key] if r["reached"] else None for r in runs])
-    if len(runs) == 1 or not np.isfinite(lo):
-        return fmt(med, kind)
-    return f"{fmt(med, kind)} [{fmt(lo, kind)}-{fmt(hi, kind)}]"
+    """``median [min-max]`` of ``key`` over the runs that got there (the others count as longest)."""
+    return censored_summary([r[key] if r["reached"] else None for r in runs], kind)
 
 
 def print_seed(label: str, seed: int, r: dict) -> None:
@@ -251,10 +181,7 @@ def main(argv=None) -> None:
 
     env = portdock.PortDockingEnv(maps.bundled(), wind=WIND)
     model = env.model
-    print(f"machine : {platform.platform()}, os.cpu_count() = {os.cpu_count()}, load average "
-          f"{' '.join(f'{x:.1f}' for x in os.getloadavg())} at the start")
-    print(f"python  : {sys.version.split()[0]}, numpy {np.__version__}, torch {torch.__version__} "
-          f"({torch.get_num_threads()} thread)")
+    print(header())
     print(f"map     : {model.port_map.name} {model.shape[0]}x{model.shape[1]}, {len(model.water_states())} water "
           f"cells, wind {WIND}, expansion depth {model.depth}, starts {model.port_map.starts}")
     base = dqn_config("ddqn_per", budget, args.eval_every, overrides)
@@ -297,10 +224,7 @@ def main(argv=None) -> None:
     # -- the table ---------------------------------------------------------------
     print(f"\nUntil the greedy policy counts as near-optimal ({CONSECUTIVE} evaluations in a row), median "
           f"[min-max] over {n_seeds} seed(s), each alone; n.r. = not reached:")
-    header = (f"{'learner':<20} {'reached':>7}  {'env steps':>26}  {'updates':>24}  {'train s':>18}  "
-              f"{'wall s':>18}  {'CPU s':>18}  {'best worst-start score @ step (n.r. seeds)':<42} load")
-    print(header)
-    print("-" * len(header))
+    rows = []
     for name, runs in table.items():
         missed = [r for r in runs if not r["reached"]]
         best = ""
@@ -308,10 +232,12 @@ def main(argv=None) -> None:
             b = max(missed, key=lambda r: (r["best"], r["best_mean"]))
             best = f"{b['best']:.3f} @ {b['best_step']:,} (of {b['end_step']:,})"
         loads = sorted({r["load"] for r in runs}, key=float)
-        print(f"{LEARNERS[name][0]:<20} {len(runs) - len(missed):>3}/{len(runs):<3}  "
-              f"{summary_cells(runs, 'step', 'int'):>26}  {summary_cells(runs, 'updates', 'int'):>24}  "
-              f"{summary_cells(runs, 'train_s', 's'):>18}  {summary_cells(runs, 'wall_s', 's'):>18}  "
-              f"{summary_cells(runs, 'cpu_s', 's'):>18}  {best:<42} {loads[0]}-{loads[-1]}")
+        rows.append((LEARNERS[name][0], f"{len(runs) - len(missed)}/{len(runs)}",
+                     *(summary_cells(runs, key, kind) for key, kind in (("step", "int"), ("updates", "int"),
+                                                                        ("train_s", "s"), ("wall_s", "s"), ("cpu_s", "s"))),
+                     best, f"{loads[0]}-{loads[-1]}"))
+    print(report_table(rows, ["learner", "reached", "env steps", "updates", "train s", "wall s", "CPU s",
+                              "best worst-start score @ step (n.r. seeds)", "load"]))
     for name, runs in table.items():
         if all(not r["reached"] for r in runs):
             b = max(runs, key=lambda r: (r["best"], r["best_mean"]))
@@ -321,11 +247,11 @@ def main(argv=None) -> None:
         if name not in table:
             continue
         runs = table[name]
-        med_s = censored([r["wall_s"] if r["reached"] else None for r in runs])[0]
-        med_n = censored([r["step"] if r["reached"] else None for r in runs])[0]
+        med_s = censored_median([r["wall_s"] if r["reached"] else None for r in runs])
+        med_n = censored_median([r["step"] if r["reached"] else None for r in runs])
         verdict = "met" if med_s <= TARGET_SECONDS and med_n <= TARGET_STEPS else "NOT met"
         print(f"target  : {LEARNERS[name][0]} median <= {TARGET_SECONDS:.0f} s and <= {TARGET_STEPS:,} env steps: "
-              f"{verdict} (median {fmt(med_s, 's')} s wall, {fmt(med_n, 'int')} steps)")
+              f"{verdict} (median {censored_summary([med_s], 's')} s wall, {censored_summary([med_n])} steps)")
 
     # -- stacked vs alone --------------------------------------------------------------
     for name, results, total in stack_rows:

@@ -18,16 +18,13 @@ one thread. Nothing is asserted, since timings depend on the machine.
 from __future__ import annotations
 
 import argparse
-import sys
 import time
-from pathlib import Path
 
 import torch
 
-sys.path.insert(0, str(Path(__file__).resolve().parents[1]))  # run from a checkout
-import portdock  # noqa: E402
-from portdock import maps  # noqa: E402
-from portdock.dqn import DQN, book_config  # noqa: E402
+import portdock
+from portdock import maps
+from portdock.dqn import DQN, book_config
 
 
 def costs(env, cfg, members: int, iters: int, repeats: int) -> tuple[float, float]:

@@ -15,14 +15,13 @@ from __future__ import annotations
 
 import argparse
 import os
-import platform
-import sys
 import time
 
 import gymnasium as gym
 import numpy as np
 
 import portdock
+from portdock import bench
 from portdock import BatchedPortEnv
 from portdock.planning import policy_statistics, value_iteration
 
@@ -38,13 +37,7 @@ TARGET_VI = 1.0  # seconds, value iteration
 
 def best_of(fn, repeats: int) -> float:
     """Seconds of the fastest of ``repeats`` calls of ``fn``, after one untimed warm-up."""
-    fn()
-    times = []
-    for _ in range(repeats):
-        t0 = time.perf_counter()
-        fn()
-        times.append(time.perf_counter() - t0)
-    return min(times)
+    return bench.best_of(fn, repeats)[0]
 
 
 def make_env():
@@ -96,8 +89,7 @@ def main(argv=None) -> None:
     env = make_env()
     model = env.unwrapped.model
     port_map = model.port_map  # port_map=None in gym.make: the bundled map
-    print(f"machine : {platform.platform()}, os.cpu_count() = {os.cpu_count()}")
-    print(f"python  : {sys.version.split()[0]}, numpy {np.__version__}, gymnasium {gym.__version__}")
+    print(bench.header(packages=f"gymnasium {gym.__version__}"))
     print(f"map     : {port_map.name} {model.shape[0]}x{model.shape[1]} ({model.n_states} states), "
           f"wind {WIND}, expansion depth {model.depth}")
     print(f"run     : {'quick' if args.quick else 'full'}, best of {args.repeats} after a warm-up\n")
@@ -124,12 +116,8 @@ def main(argv=None) -> None:
     seconds = best_of(lambda: policy_statistics(env, policy, horizon=HORIZON), args.repeats)
     rows.append((f"policy_statistics (optimal policy, horizon {HORIZON})", seconds, "s", ""))
 
-    width = max(len(r[0]) for r in rows)
-    print(f"{'benchmark':<{width}}  {'measured':>14}  {'unit':<11}  target")
-    print("-" * (width + 42))
-    for what, value, unit, target in rows:
-        figure = f"{value:,.0f}" if unit != "s" else f"{value:.3f}"
-        print(f"{what:<{width}}  {figure:>14}  {unit:<11}  {target}")
+    cells = [(what, f"{value:,.0f}" if unit != "s" else f"{value:.3f}", unit, target) for what, value, unit, target in rows]
+    print(bench.table(cells, ["benchmark", "measured", "unit", "target"]))
 
 
 if __name__ == "__main__":

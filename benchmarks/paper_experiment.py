@@ -16,10 +16,8 @@ near-optimal ("kept") and the spread of the final score. Nothing is asserted.
 from __future__ import annotations
 
 import sys
-from pathlib import Path
 
-sys.path.insert(0, str(Path(__file__).resolve().parents[1]))  # run from a checkout
-from portdock import experiment  # noqa: E402
+from portdock import experiment
 
 if __name__ == "__main__":
     sys.exit(experiment.main(prog="python benchmarks/paper_experiment.py"))

@@ -34,17 +34,14 @@ from __future__ import annotations
 import argparse
 import os
 import platform
-import sys
 import time
-from pathlib import Path
 
 import numpy as np
 import torch
 
-sys.path.insert(0, str(Path(__file__).resolve().parents[1]))  # run from a checkout
-from portdock import PortDockingEnv, improved, maps  # noqa: E402
-from portdock.dqn import DQN, book_config  # noqa: E402
-from portdock.pbt import PBT, PBTConfig, late_moments  # noqa: E402
+from portdock import PortDockingEnv, improved, maps
+from portdock.dqn import DQN, book_config
+from portdock.pbt import PBT, PBTConfig, late_moments
 
 TARGET = 3.0  # the population's wall time over one agent's (the target set; not checked)
 ROUNDS = 4  # the late PBT rounds looked at, besides the end of training

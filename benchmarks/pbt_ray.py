@@ -40,12 +40,11 @@ import numpy as np
 import torch
 
 ROOT = Path(__file__).resolve().parents[1]
-sys.path.insert(0, str(ROOT))  # run from a checkout
-from portdock import PortDockingEnv, maps, pbt_ray  # noqa: E402
-from portdock.checkpoint import atomic_write_text  # noqa: E402
-from portdock.dqn import book_config, large_port_config  # noqa: E402
-from portdock.pbt import PBT, PBTConfig, late_moments  # noqa: E402
-from portdock.provenance import provenance as portdock_provenance  # noqa: E402
+from portdock import PortDockingEnv, maps, pbt_ray
+from portdock.checkpoint import atomic_write_text
+from portdock.dqn import book_config, large_port_config
+from portdock.pbt import PBT, PBTConfig, late_moments
+from portdock.provenance import provenance as portdock_provenance
 
 ROUNDS = 4  # late rounds looked at, besides the end of training (as chapter 7)
 DROP = ("charts/episodic_return", "charts/episode_step")  # not stored: the file stays small

@@ -24,30 +24,15 @@ from __future__ import annotations
 
 import argparse
 import os
-import platform
-import sys
 import time
-from pathlib import Path
 
 import numpy as np
 
-sys.path.insert(0, str(Path(__file__).resolve().parents[1]))  # run from a checkout
-from portdock.replay import PrioritizedReplayBuffer, ReplayBuffer  # noqa: E402
+from portdock.bench import best_of, header, table
+from portdock.replay import PrioritizedReplayBuffer, ReplayBuffer
 
 CAPACITY, BATCH, N_FEATURES, ALPHA, BETA, EPS = 10_000, 32, 52, 0.5, 0.5, 1e-3
 TARGET = 20_000  # calls/s (sample + update) of ours, on 2 cores (not checked)
-
-
-def best_of(fn, repeats: int) -> tuple[float, float]:
-    """Wall and CPU seconds of the fastest of ``repeats`` calls of ``fn``, after a warm-up."""
-    fn()
-    wall, cpu = [], []
-    for _ in range(repeats):
-        w0, c0 = time.perf_counter(), time.process_time()
-        fn()
-        wall.append(time.perf_counter() - w0)
-        cpu.append(time.process_time() - c0)
-    return min(wall), min(cpu)
 
 
 def transitions(rng, n):
@@ -150,8 +135,7 @@ def main(argv=None) -> None:
     for buffer in (ours, naive):  # spread the priorities, as after some training
         buffer.update_priorities(np.arange(CAPACITY), rng.standard_normal(CAPACITY))
 
-    print(f"machine : {platform.platform()}, os.cpu_count() = {os.cpu_count()}")
-    print(f"python  : {sys.version.split()[0]}, numpy {np.__version__}")
+    print(header())
     print(f"setting : capacity {CAPACITY:,} (full), batch {BATCH}, obs {N_FEATURES} float32, "
           f"alpha {ALPHA}, beta {BETA}")
     print(f"run     : {'quick' if args.quick else 'full'}, {n_calls:,} calls, best of {repeats} "
@@ -167,13 +151,10 @@ def main(argv=None) -> None:
     if isinstance(torchrl, tuple):
         rows.insert(2, (torchrl[1], torchrl[0], ""))
 
-    width = max(len(r[0]) for r in rows)
-    print(f"{'sample(32) + update_priorities(32)':<{width}}  {'calls/s':>9}  {'us/call':>8}  "
-          f"{'vs ours':>7}  {'calls/CPU-s':>11}  target")
-    print("-" * (width + 57))
-    for what, (calls, per_cpu_s), target in rows:
-        print(f"{what:<{width}}  {calls:>9,.0f}  {1e6 / calls:>8.1f}  "
-              f"{calls / rows[0][1][0]:>6.2f}x  {per_cpu_s:>11,.0f}  {target}")
+    cells = [(what, calls, 1e6 / calls, f"{calls / rows[0][1][0]:.2f}x", per_cpu_s, target)
+             for what, (calls, per_cpu_s), target in rows]
+    print(table(cells, ["sample(32) + update_priorities(32)", "calls/s", "us/call", "vs ours", "calls/CPU-s", "target"],
+                [None, ",.0f", ".1f", None, ",.0f", None]))
     if not isinstance(torchrl, tuple):
         print(f"\n{torchrl}")
 

@@ -31,12 +31,11 @@ from pathlib import Path
 import numpy as np
 import torch
 
-sys.path.insert(0, str(Path(__file__).resolve().parents[1]))  # run from a checkout
-from portdock import improved, maps, planning  # noqa: E402
-from portdock.evaluation import Scorer  # noqa: E402
-from portdock.checkpoint import atomic_write_text, task_fingerprint  # noqa: E402
-from portdock.evaluation import first_near_optimal  # noqa: E402
-from portdock.provenance import provenance  # noqa: E402
+from portdock import improved, maps, planning
+from portdock.evaluation import Scorer
+from portdock.checkpoint import atomic_write_text, task_fingerprint
+from portdock.evaluation import first_near_optimal
+from portdock.provenance import provenance
 
 SIZES = [(20, 28), (32, 45), (50, 70)]
 FIRST_SEED = 10_000

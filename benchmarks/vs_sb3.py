@@ -44,36 +44,29 @@ Nothing is asserted, since timings depend on the machine.
 from __future__ import annotations
 
 import argparse
-import os
-import platform
 import sys
 import time
-from pathlib import Path
 
 import gymnasium as gym
 import numpy as np
 import torch
 
-sys.path.insert(0, str(Path(__file__).resolve().parents[1]))  # run from a checkout
-import portdock  # noqa: E402
-from portdock import maps  # noqa: E402
-from portdock.dqn import DQN, book_config, chart_potential, distance_potential, first_near_optimal  # noqa: E402
-from portdock.evaluation import Scorer  # noqa: E402
-from portdock.networks import state_features  # noqa: E402
+import portdock
+from portdock import maps
+from portdock.bench import TimedScorer, censored_median, censored_summary, header, load
+from portdock.bench import table as table_text
+from portdock.bench import run_outcome as outcome
+from portdock.dqn import DQN, book_config, chart_potential, distance_potential, first_near_optimal
+from portdock.evaluation import CONSECUTIVE, Scorer
+from portdock.networks import state_features
 
-from convergence import CONSECUTIVE, load, outcome  # noqa: E402  (this folder: the shared figures)
 
 WIND = "medium"
 TARGET_SPEEDUP = 5.0  # ours vs SB3, wall clock to near-optimal (the target set; not checked)
-INSTALL = """stable-baselines3 is not installed in this interpreter ({exe}). It is kept out of the
-project's .venv; install it into a throwaway venv that sees the project's packages:
-
-    python3 -m venv .venv-bench
-    echo "$PWD/.venv/lib/python3.11/site-packages" \\
-        > .venv-bench/lib/python3.11/site-packages/zz_portdock.pth
-    .venv-bench/bin/pip install -r requirements-bench.txt
-    .venv-bench/bin/python benchmarks/vs_sb3.py
-"""
+#: What to do without SB3: the install steps of this script's docstring.
+INSTALL = ("stable-baselines3 is not installed in this interpreter ({exe}). It is kept out of the project's "
+           ".venv; install it into a throwaway venv that sees the project's packages:\n\n"
+           + __doc__[__doc__.index("    python3 -m venv"):__doc__.index("benchmarks/vs_sb3.py", __doc__.index("    python3 -m venv")) + 20] + "\n")
 
 
 def import_sb3():
@@ -124,20 +117,12 @@ def make_env(port: str):
 # -- ours ----------------------------------------------------------------------------
 def run_ours(port: str, cfg, seed: int) -> dict:
     env = make_env(port)
-    agent = DQN(env, cfg, seeds=[seed])
-    scorer, marks, eval_cpu = agent.scorer, [], [0.0]
-    w0, c0 = time.perf_counter(), time.process_time()
-
-    def timed(policy):
-        c = time.process_time()
-        result = scorer(policy)
-        eval_cpu[0] += time.process_time() - c
-        marks.append((time.perf_counter() - w0, time.process_time() - c0))
-        return result
-
-    agent.scorer = timed
+    timed = TimedScorer(Scorer(env, horizon=cfg.max_episode_steps))  # training's own scoring path, timed
+    agent = DQN(env, cfg, seeds=[seed], scorer=timed)
+    timed.start()
     agent.run(progress=False, stop_when_near_optimal=True)
-    train_cpu = time.process_time() - c0 - eval_cpu[0]
+    marks, c0 = timed.marks, timed.c0
+    train_cpu = time.process_time() - c0 - timed.eval_cpu
     h = agent.histories[0]
     out = outcome(h["eval/step"], h["eval/updates"], h["eval/score"], h["eval/near_optimal"], marks,
                   h["eval/seconds"], agent.step)
@@ -250,19 +235,9 @@ def sb3_env_rate(port: str, cfg, n_calls: int = 1_000) -> tuple[float, float]:
 
 
 # -- the report ------------------------------------------------------------------------
-def censored(values):
-    """Median, min, max with ``None`` (not reached) slower than everything."""
-    x = np.sort([np.inf if v is None else v for v in values])
-    n = len(x)
-    return (x[n // 2] if n % 2 else 0.5 * (x[n // 2 - 1] + x[n // 2])), x[0], x[-1]
-
-
 def cell(runs, key, kind):
-    med, lo, hi = censored([r[key] if r["reached"] else None for r in runs])
-    f = (lambda v: "n.r." if not np.isfinite(v) else (f"{v:,.0f}" if kind == "int" else f"{v:.1f}"))
-    if len(runs) == 1 or not np.isfinite(lo):
-        return f(med)
-    return f"{f(med)} [{f(lo)}-{f(hi)}]"
+    """``median [min-max]`` of ``key`` over the runs that got there (the others count as longest)."""
+    return censored_summary([r[key] if r["reached"] else None for r in runs], kind)
 
 
 def main(argv=None) -> None:
@@ -285,10 +260,7 @@ def main(argv=None) -> None:
     cfg = book_config(total_steps=args.max_steps, eval_every=args.eval_every, hidden=hidden,
                       double=False, prioritized=False)
     env = make_env(args.port)
-    print(f"machine : {platform.platform()}, os.cpu_count() = {os.cpu_count()}, load average "
-          f"{' '.join(f'{x:.1f}' for x in os.getloadavg())} at the start")
-    print(f"python  : {sys.version.split()[0]}, torch {torch.__version__} ({torch.get_num_threads()} thread), "
-          f"stable-baselines3 {sb3.__version__}, gymnasium {gym.__version__}")
+    print(header(packages=f"stable-baselines3 {sb3.__version__}, gymnasium {gym.__version__}"))
     print(f"map     : {env.model.port_map.name} {env.model.shape[0]}x{env.model.shape[1]}, "
           f"{len(env.model.water_states())} water cells, wind {WIND}")
     print(f"config  : book_config(total_steps={cfg.total_steps:,}, eval_every={cfg.eval_every:,}, hidden={hidden}); "
@@ -316,18 +288,18 @@ def main(argv=None) -> None:
 
     print(f"\nmedian [min-max] over {len(seeds)} seed(s); n.r. = not reached; steps/s = training env steps per "
           f"train second over the whole run (per CPU second: the same over the process's CPU time)")
-    header = (f"{'learner':<22} {'reached':>7} {'env steps/s':>20} {'per CPU s':>10}  {'env steps':>24}  {'updates':>22}  "
-              f"{'train s':>17}  {'wall s':>17}  {'CPU s':>17}  load")
-    print(header)
-    print("-" * len(header))
+    rows = []
     for name, runs in table.items():
         sps = [r["sps"] for r in runs]
         sps_cell = f"{np.median(sps):,.0f}" + (f" [{min(sps):,.0f}-{max(sps):,.0f}]" if len(runs) > 1 else "")
         loads = sorted({r["load"] for r in runs}, key=float)
         cpu_sps = f"{np.median([r['cpu_sps'] for r in runs]):,.0f}"
-        print(f"{name:<22} {sum(r['reached'] for r in runs):>3}/{len(runs):<3} {sps_cell:>20} {cpu_sps:>10}  "
-              f"{cell(runs, 'step', 'int'):>24}  {cell(runs, 'updates', 'int'):>22}  {cell(runs, 'train_s', 's'):>17}  "
-              f"{cell(runs, 'wall_s', 's'):>17}  {cell(runs, 'cpu_s', 's'):>17}  {loads[0]}-{loads[-1]}")
+        rows.append((name, f"{sum(r['reached'] for r in runs)}/{len(runs)}", sps_cell, cpu_sps,
+                     *(cell(runs, key, kind) for key, kind in (("step", "int"), ("updates", "int"), ("train_s", "s"),
+                                                               ("wall_s", "s"), ("cpu_s", "s"))),
+                     f"{loads[0]}-{loads[-1]}"))
+    print(table_text(rows, ["learner", "reached", "env steps/s", "per CPU s", "env steps", "updates", "train s",
+                            "wall s", "CPU s", "load"]))
 
     sb, ours = table["SB3 DQN"], table["ours DQN"]
     if len(seeds) > 1 and not args.no_stacked:
@@ -351,9 +323,9 @@ def main(argv=None) -> None:
         print(f"throughput (env steps per {what} second, median): ours DQN / SB3 DQN = "
               f"{np.median([r[key] for r in ours]) / np.median([r[key] for r in sb]):.1f}x")
     for key, what in (("wall_s", "wall clock"), ("cpu_s", "CPU time")):
-        a = censored([r[key] if r["reached"] else None for r in sb])[0]
+        a = censored_median([r[key] if r["reached"] else None for r in sb])
         for name in [n for n in table if n != "SB3 DQN"]:
-            b = censored([r[key] if r["reached"] else None for r in table[name]])[0]
+            b = censored_median([r[key] if r["reached"] else None for r in table[name]])
             if np.isfinite(a) and np.isfinite(b):
                 ratio = a / b
                 verdict = "met" if ratio >= TARGET_SPEEDUP else "NOT met"

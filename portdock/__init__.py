@@ -1,14 +1,22 @@
 """portdock: USV port docking with an improved Double DQN, after Hou, Er & Liu.
 
-The package behind the book. The port world (chapter 1):
+The package behind the book, shaped like it:
 
-- :class:`PortMap` and :mod:`portdock.maps` (bundled marina, seeded generator),
-- :mod:`portdock.imaging` (image -> grid), :mod:`portdock.expansion` (edge expansion),
-  :mod:`portdock.wind` (wind zones),
-- :class:`PortDockingEnv` (registered as ``portdock/PortDocking-v0``), its exact model
-  :mod:`portdock.model` and the batched :class:`BatchedPortEnv`,
-- :mod:`portdock.planning` (A*, value iteration, exact policy evaluation) and
-  :mod:`portdock.plotting`.
+- :mod:`portdock.world` (chapter 1): :class:`PortMap`, the bundled marina and the seeded
+  generator, imaging, edge expansion, wind zones, the exact model :class:`PortModel`, the
+  environment :class:`PortDockingEnv` (registered as ``portdock/PortDocking-v0``) and the
+  batched :class:`BatchedPortEnv`;
+- :mod:`portdock.exact`: shortest paths, value iteration, exact policy evaluation, the
+  :class:`~portdock.exact.evaluation.Scorer`;
+- :mod:`portdock.learn` (chapters 2-8): replay, networks, schedules, tabular Q-learning,
+  DQN and its family, Population Based Training, the improved learner;
+- :mod:`portdock.route` (chapter 10): grid path, turning points, B-spline, clearance, repair;
+- at the top: :mod:`portdock.plotting`, :mod:`portdock.stats`, :mod:`portdock.voyages`, the
+  command line :mod:`portdock.cli`, :mod:`portdock.experiment`, :mod:`portdock.cache`,
+  :mod:`portdock.provenance`, :mod:`portdock.bench`, :mod:`portdock.threads`.
+
+The earlier module names (``portdock.maps``, ``portdock.planning``, ``portdock.dqn``,
+``portdock.replay``, ...) are the same module objects as their new homes.
 
 numpy's BLAS and torch run on one thread unless ``PORTDOCK_THREADS`` (or
 ``OMP_NUM_THREADS``) asks for more: see :mod:`portdock.threads`.
@@ -22,11 +30,13 @@ _threads.configure()
 
 import gymnasium as _gym  # noqa: E402
 
-from .env import DEFAULT_MAX_EPISODE_STEPS, ENV_ID, PortDockingEnv  # noqa: E402
-from .maps import NoWaterRouteError, PortMap, PortMapError  # noqa: E402
-from .model import PortModel, Rewards  # noqa: E402
-from .vector import BatchedPortEnv  # noqa: E402
-from .wind import WindField  # noqa: E402
+from .world.env import DEFAULT_MAX_EPISODE_STEPS, ENV_ID, PortDockingEnv  # noqa: E402
+from .world.maps import NoWaterRouteError, PortMap, PortMapError  # noqa: E402
+from .world.model import PortModel, Rewards  # noqa: E402
+from .world.vector import BatchedPortEnv  # noqa: E402
+from .world.wind import WindField  # noqa: E402
+# the world's modules under their first names too (portdock.maps is portdock.world.maps)
+from . import env, expansion, imaging, maps, model, vector, wind  # noqa: E402,F401
 
 __all__ = [
     "PortMap",
@@ -45,6 +55,6 @@ __version__ = "0.1.0"
 if ENV_ID not in _gym.registry:
     _gym.register(
         id=ENV_ID,
-        entry_point="portdock.env:PortDockingEnv",
+        entry_point="portdock.world.env:PortDockingEnv",
         max_episode_steps=DEFAULT_MAX_EPISODE_STEPS,
     )

@@ -37,7 +37,7 @@ from pathlib import Path
 import numpy as np
 import torch
 
-from . import checkpoint as ckpt
+from .learn import checkpoint as ckpt
 
 __all__ = ["ENV_VAR", "cache_dir", "AgentCache", "CacheError", "entry_key"]
 

@@ -36,8 +36,9 @@ from pathlib import Path
 
 import numpy as np
 
-from . import improved, stats
-from .checkpoint import atomic_write_text, task_fingerprint
+from . import stats
+from .learn import improved
+from .learn.checkpoint import atomic_write_text, task_fingerprint
 
 __all__ = ["ExperimentSpec", "run_experiment", "load_results", "summarize", "ResultsError", "main", "DEFAULT_OUT",
            "return_curve", "units_of"]
@@ -91,7 +92,7 @@ class ExperimentSpec:
 
     def env(self):
         """The task."""
-        from . import maps
+        from .world import maps
 
         if self.port not in ("bundled", "training"):
             raise ValueError(f"port must be 'bundled' or 'training', got {self.port!r}")

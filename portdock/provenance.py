@@ -27,11 +27,12 @@ import subprocess
 import sys
 from pathlib import Path
 
-__all__ = ["LEARNING_MODULES", "source_hash", "git_commit", "machine", "provenance"]
+__all__ = ["LEARNING_MODULES", "source_hash", "git_commit", "machine", "provenance", "restamp"]
 
 #: The package modules whose code the :func:`source_hash` covers.
-LEARNING_MODULES = ("dqn", "pbt", "improved", "schedules", "networks", "replay", "stacked_replay", "vector",
-                    "env", "evaluation")
+LEARNING_MODULES = ("learn/dqn", "learn/config", "learn/presets", "learn/shaping", "learn/agent", "learn/loop",
+                    "learn/state", "learn/pbt", "learn/improved", "learn/schedules", "learn/networks",
+                    "learn/replay", "learn/sumtree", "learn/stacked_replay", "world/vector", "world/env", "exact/evaluation")
 
 _PACKAGE = Path(__file__).resolve().parent
 
@@ -126,3 +127,42 @@ def provenance(argv=None) -> dict:
         argv[0] = "python -m portdock" if prog.name in ("__main__.py", "portdock") else f"python {prog}"
     command = " ".join([argv[0], *map(shlex.quote, argv[1:])]) if argv else ""
     return {"command": command, "commit": git_commit(), "source_hash": source_hash(), "machine": machine()}
+
+
+def restamp(path, old: str, new: str, note: str) -> None:
+    """Record in the results file ``path`` that its learning code is now hashed as ``new``.
+
+    For code that was moved or re-hashed but not changed (a test must show that it gives
+    the same results): ``provenance.source_hash`` goes from ``old`` to ``new`` and
+    ``provenance.source_hash_note`` says why (an earlier note is kept after it). Only
+    those two entries change; the rest of the file, its layout included, stays as it was.
+    The file is replaced atomically. A file whose hash is not ``old`` raises ValueError.
+    """
+    import json
+    import re
+
+    from .learn.checkpoint import atomic_write_text
+
+    path = Path(path)
+    text = path.read_text(encoding="utf-8")
+    data = json.loads(text)
+    prov = data["provenance"]
+    if prov.get("source_hash") != old:
+        raise ValueError(f"{path.name} records source hash {prov.get('source_hash')}, not {old}")
+    if "source_hash_note" in prov:
+        note = f"{note}; before that: {prov['source_hash_note']}"
+        # the old note's text as json.dumps wrote it, in either layout
+        text, n = re.subn(r'("source_hash_note":\s*)' + re.escape(json.dumps(prov["source_hash_note"])),
+                          lambda m: m.group(1) + json.dumps(note), text, count=1)
+        if n != 1:
+            raise ValueError(f"{path.name}: cannot find its source_hash_note to rewrite")
+        text, n = re.subn(r'("source_hash":\s*)"' + old + '"', lambda m: f'{m.group(1)}"{new}"', text, count=1)
+    else:
+        text, n = re.subn(r'("source_hash":\s*)"' + old + '"',
+                          lambda m: f'{m.group(1)}"{new}", "source_hash_note": {json.dumps(note)}', text, count=1)
+    if n != 1:
+        raise ValueError(f"{path.name}: cannot find its source hash to rewrite")
+    check = json.loads(text)["provenance"]
+    if check["source_hash"] != new or check["source_hash_note"] != note:
+        raise ValueError(f"{path.name}: the rewritten provenance does not read back")
+    atomic_write_text(path, text)

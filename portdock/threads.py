@@ -57,10 +57,15 @@ def set_threads(n: int) -> int:
         raise ValueError(f"the number of threads must be a positive whole number, got {n!r}")
     for name in _VARIABLES:
         os.environ[name] = str(n)
+    _set_torch(n)
+    return n
+
+
+def _set_torch(n: int) -> None:
+    """Set torch's thread count to ``n`` if torch is already imported (never import it here)."""
     torch = sys.modules.get("torch")
     if torch is not None and hasattr(torch, "set_num_threads"):
         torch.set_num_threads(n)
-    return n
 
 
 def configure() -> int:
@@ -79,9 +84,7 @@ def configure() -> int:
         n = 1
     for name in _VARIABLES:
         os.environ.setdefault(name, str(n))
-    torch = sys.modules.get("torch")
-    if torch is not None and hasattr(torch, "set_num_threads"):
-        torch.set_num_threads(n)
+    _set_torch(n)
     return n
 
 

@@ -67,6 +67,9 @@ def bfs_distances(land: np.ndarray, source) -> np.ndarray:
     return dist
 
 
+#: A 2 x 4 open corridor, start top-left and berth bottom-right (the bad-input cases use it).
+CORRIDOR_MAP = PortMap.from_ascii("S...\n...G")
+
 #: A small windy test port: a pier, a moored hull and a berth, two starts.
 SMALL_PORT = """
 S.......

@@ -448,13 +448,19 @@ def test_a_long_value_iteration_shows_a_progress_bar(monkeypatch, capsys):
     from portdock import PortDockingEnv, maps, planning
 
     env = PortDockingEnv(maps.training_harbour(), wind="medium")
-    monkeypatch.setattr(planning, "PROGRESS_DELAY", 0.0)  # as if each solve took long
-    want = planning.q_value_iteration(env, 0.99)
+    from portdock.exact import cost
+
+    monkeypatch.setattr(cost, "PROGRESS_DELAY", 0.0)  # as if each solve took long
+    with planning.progress_bars(True):  # as the command line asks, unless --no-progress
+        want = planning.q_value_iteration(env, 0.99)
     assert "value iteration (12 x 18 grid)" in capsys.readouterr().err
+    quiet = planning.q_value_iteration(env, 0.99)  # by default only a terminal gets bars (not a notebook)
+    assert capsys.readouterr().err == ""
     with planning.progress_bars(False):
         got = planning.q_value_iteration(env, 0.99)
     assert capsys.readouterr().err == ""
     np.testing.assert_array_equal(got, want)  # the same arithmetic, with or without a bar
+    np.testing.assert_array_equal(quiet, want)
 
 
 def test_a_large_grid_is_allowed_when_the_limit_is_raised(tmp_path, monkeypatch, capsys, nothing_expensive):

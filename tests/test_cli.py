@@ -101,7 +101,7 @@ def test_the_warning_names_the_episode_limit_when_it_is_the_cause(capsys):
     from conftest import serpentine
 
     from portdock import PortDockingEnv, PortMap, planning
-    from portdock.cli import _warn_if_the_optimum_does_not_dock
+    from portdock.cli import warn_if_the_optimum_does_not_dock as _warn_if_the_optimum_does_not_dock
     from portdock.evaluation import Scorer
 
     env = PortDockingEnv(PortMap.from_ascii(serpentine(30, width=8)), wind="high", wind_direction="E",
@@ -122,7 +122,7 @@ def test_max_episode_steps_sets_the_limit_of_scoring(tmp_path):
 
 
 def test_the_preset_follows_the_size_of_the_port():
-    from portdock.cli import _config, _load_map, build_parser
+    from portdock.cli import build_parser, config_from_args as _config, load_map as _load_map
     from portdock.dqn import book_config, large_port_config
 
     def config(*argv):

@@ -12,6 +12,7 @@ import portdock
 from conftest import make_env
 from portdock import PortDockingEnv, PortMap
 from portdock.wind import DRIFT, WindField
+from conftest import CORRIDOR_MAP as CORRIDOR
 
 #: a rock at (1, 2); the berth in the south-east corner.
 ROCK = """
@@ -365,3 +366,26 @@ def test_render_without_mode_returns_none(small_port):
     env = make_env(small_port)
     env.reset(seed=0)
     assert env.render() is None
+
+
+# -- bad input (cases found in review) --------------------------------------------------
+def test_reset_at_the_berth_is_rejected():
+    env = PortDockingEnv(CORRIDOR)
+    with pytest.raises(ValueError, match="berth itself"):
+        env.reset(seed=0, options={"start": CORRIDOR.goal})
+
+
+def test_windfield_with_a_direction_is_rejected():
+    field = WindField.uniform(CORRIDOR.shape, "low", "E")
+    with pytest.raises(ValueError, match="own directions"):
+        PortDockingEnv(CORRIDOR, wind=field, wind_direction="N")
+
+
+def test_the_docking_step_reports_plain_ints():
+    import json
+
+    env = PortDockingEnv(PortMap.from_ascii("S.G"), wind="none", expansion_depth=0)
+    env.reset(seed=0)
+    env.step(3)
+    *_, info = env.step(3)
+    assert info["event"] == "docked" and json.loads(json.dumps(info["cell"])) == [0, 2]

@@ -49,3 +49,20 @@ def test_greedy_policy_takes_the_first_of_tied_actions():
 def test_paper_epsilon_needs_a_positive_floor():
     with pytest.raises(ValueError, match="0 < epsilon_end < epsilon_start"):
         DQNConfig(epsilon="paper", epsilon_end=0.0)
+
+
+def test_many_scores_equal_one_by_one_scores_to_the_bit():
+    from portdock import PortDockingEnv, maps
+    from portdock.evaluation import Scorer
+
+    env = PortDockingEnv(maps.training_harbour(), wind="medium")
+    scorer = Scorer(env, horizon=400)
+    policies = np.random.default_rng(4).integers(0, 4, (3, env.model.n_states))
+    policies[0] = scorer.optimal_policy
+    for batch in (policies[:1], policies):  # one policy takes the single path, three the batched one
+        for got, p in zip(scorer.many(batch), batch):
+            want = scorer(p)
+            np.testing.assert_array_equal(got.score, want.score)
+            np.testing.assert_array_equal(got.success, want.success)
+            assert got.near_optimal == want.near_optimal
+    assert scorer.many(policies[:1])[0].near_optimal  # the optimum counts

@@ -125,3 +125,11 @@ def test_choose_depth_rejects_unknown_levels_and_complexities():
         choose_depth("storm", 0.1)
     with pytest.raises(ValueError, match=r"complexity must be in \[0, 1\]"):
         choose_depth("low", 1.5)
+
+
+# -- bad input (cases found in review) --------------------------------------------------
+def test_penalties_deeper_than_the_layers_are_refused():
+    land = np.zeros((1, 9), bool)
+    land[0, 0] = True
+    with pytest.raises(ValueError, match="depth is 2"):
+        layer_penalties(expansion_layers(land, 4), 2)  # would give negative costs

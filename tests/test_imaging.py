@@ -4,6 +4,7 @@ import numpy as np
 import pytest
 
 from portdock import imaging
+from portdock import PortMap
 
 
 # -- grayscale -----------------------------------------------------------------------
@@ -141,3 +142,28 @@ def test_read_grayscale_errors(tmp_path):
     (tmp_path / "notes.png").write_text("not an image")
     with pytest.raises(ValueError, match="not an image Pillow can read"):
         imaging.read_grayscale(tmp_path / "notes.png")
+
+
+# -- bad input (cases found in review) --------------------------------------------------
+def test_float_image_outside_unit_range_is_rejected():
+    with pytest.raises(ValueError, match=r"\[0, 1\]"):
+        imaging.to_grayscale(np.full((4, 4), 40.0))
+
+
+def test_sixteen_bit_images_keep_their_contrast(tmp_path):
+    from PIL import Image
+
+    pixels = np.full((20, 40), 20_000, np.uint16)
+    pixels[:, 20:] = 60_000  # the right half is bright: land
+    Image.fromarray(pixels).save(tmp_path / "port.png")
+    np.testing.assert_allclose(np.unique(imaging.read_grayscale(tmp_path / "port.png")),
+                               [20_000 * 255 / 65_535, 60_000 * 255 / 65_535])
+    pm = PortMap.from_image(tmp_path / "port.png", starts=[(0, 0)], goal=(3, 1), block=5)
+    assert pm.land[:, :4].sum() == 0 and pm.land[:, 4:].all()
+
+
+def test_bad_images_and_masks_are_refused():
+    with pytest.raises(ValueError, match="finite numbers"):
+        imaging.to_grayscale(np.array([[0.5, np.nan]]))
+    with pytest.raises(ValueError, match="2-D pixel mask"):
+        imaging.block_grid(np.zeros(10, bool), 2)

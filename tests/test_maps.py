@@ -7,6 +7,7 @@ import pytest
 
 from conftest import bfs_distances
 from portdock import NoWaterRouteError, PortMap, PortMapError, maps
+from conftest import CORRIDOR_MAP as CORRIDOR
 
 ASCII = """
 S..#....
@@ -277,3 +278,15 @@ def test_generate_other_sizes_and_too_small():
     assert np.isfinite(bfs_distances(pm.land, pm.goal)[pm.starts[1]])
     with pytest.raises(ValueError, match="at least 20 x 28"):
         maps.generate(0, 19, 40)
+
+
+# -- bad input (cases found in review) --------------------------------------------------
+def test_from_array_accepts_a_single_start():
+    pm = PortMap.from_array(CORRIDOR.land, (0, 0), CORRIDOR.goal)
+    assert pm.starts == [(0, 0)]
+
+
+def test_cells_must_be_whole_and_a_single_start_is_accepted_everywhere():
+    with pytest.raises(ValueError, match="whole cell indices"):
+        PortMap.from_array(CORRIDOR.land, [(0.9, 1.6)], CORRIDOR.goal)
+    assert CORRIDOR.replace(starts=(0, 1)).starts == [(0, 1)]

@@ -19,7 +19,9 @@ import torch.nn.functional as F
 
 from portdock import PortDockingEnv, maps
 from portdock.dqn import DQN, book_config
-from portdock.networks import NumpyQNetwork, StackedAdam, StackedQNetwork, clip_grad_norm_per_member
+from portdock.networks import NumpyQNetwork, StackedAdam, StackedQNetwork
+
+from dqn_cases import clip_grad_norm_per_member
 
 #: float32 unit roundoff, 2^-24
 U = np.finfo(np.float32).eps / 2

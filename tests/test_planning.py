@@ -23,6 +23,8 @@ from portdock.planning import (
     uniform_policy,
     value_iteration,
 )
+from conftest import CORRIDOR_MAP as CORRIDOR
+from portdock import planning
 
 STEP, GOAL, COLLISION = -0.1, 10.0, -10.0
 
@@ -343,3 +345,22 @@ def test_many_policies_evaluated_together_equal_each_alone_to_the_bit(group_stat
     deterministic = [policies[0], policies[1], policies[3]]
     assert [s.score.tolist() for s in scorer.many(np.stack(deterministic))] == \
         [scorer(p).score.tolist() for p in deterministic]
+
+
+# -- bad input (cases found in review) --------------------------------------------------
+def test_dijkstra_source_is_validated():
+    with pytest.raises(ValueError, match="off the grid"):
+        planning.dijkstra_costs(CORRIDOR, source=(9, 9))
+
+
+def test_paths_need_a_deterministic_policy_and_take_a_start_index():
+    env = PortDockingEnv(CORRIDOR, wind="none", expansion_depth=0)
+    with pytest.raises(ValueError, match="deterministic policy"):
+        planning.rollout(env, planning.uniform_policy(env), seed=0)  # (S, 4) probabilities
+    east = np.full(env.model.n_states, 3)
+    assert planning.nominal_path(env, east, start=0) == planning.nominal_path(env, east, start=CORRIDOR.starts[0])
+    assert planning.nominal_path(env, east.reshape(CORRIDOR.shape)) == planning.nominal_path(env, east)
+    with pytest.raises(ValueError, match="max_steps must be a positive"):
+        planning.nominal_path(env, east, max_steps=0)
+    with pytest.raises(ValueError, match=r"actions must be 0..3"):
+        planning.nominal_path(env, np.full(env.model.n_states, 4))

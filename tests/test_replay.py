@@ -273,6 +273,11 @@ def test_same_generator_seed_same_samples_and_global_state_untouched():
 # ---------------------------------------------------------------- uniform replay
 
 
+def stored_obs(buffer) -> np.ndarray:
+    """The observation slots of a single buffer (through its public checkpoint state)."""
+    return np.asarray(buffer.state_dict()["obs"])
+
+
 def test_uniform_buffer_wraps_around_and_keeps_the_newest():
     buffer = ReplayBuffer(10, rng=np.random.default_rng(5))
     start = 0
@@ -280,12 +285,12 @@ def test_uniform_buffer_wraps_around_and_keeps_the_newest():
         add_ids(buffer, np.arange(start, start + n))
         start += n
     assert len(buffer) == 10
-    np.testing.assert_array_equal(np.sort(buffer._obs), np.arange(15, 25))
-    np.testing.assert_array_equal(buffer._obs[(25 + np.arange(10)) % 10], np.arange(15, 25))
+    np.testing.assert_array_equal(np.sort(stored_obs(buffer)), np.arange(15, 25))
+    np.testing.assert_array_equal(stored_obs(buffer)[(25 + np.arange(10)) % 10], np.arange(15, 25))
     s = buffer.sample(1000)
     check_pairing(s)
     assert set(s.obs) == set(range(15, 25))
-    np.testing.assert_array_equal(s.obs, buffer._obs[s.indices])
+    np.testing.assert_array_equal(s.obs, stored_obs(buffer)[s.indices])
     assert s.indices.min() >= 0 and s.indices.max() < 10
     np.testing.assert_array_equal(s.weights, 1.0)
     twin = copy.deepcopy(buffer)
@@ -297,12 +302,12 @@ def test_batch_larger_than_capacity_keeps_its_newest():
     buffer = ReplayBuffer(10, rng=np.random.default_rng(6))
     add_ids(buffer, np.arange(4))
     add_ids(buffer, np.arange(100, 123))  # 23 > 10
-    np.testing.assert_array_equal(np.sort(buffer._obs), np.arange(113, 123))
+    np.testing.assert_array_equal(np.sort(stored_obs(buffer)), np.arange(113, 123))
     add_ids(buffer, [500])  # then the oldest kept one (113) goes
-    np.testing.assert_array_equal(np.sort(buffer._obs), np.r_[np.arange(114, 123), 500])
+    np.testing.assert_array_equal(np.sort(stored_obs(buffer)), np.r_[np.arange(114, 123), 500])
     per = PrioritizedReplayBuffer(10, rng=np.random.default_rng(6))
     add_ids(per, np.arange(23))
-    assert np.sort(per._obs).tolist() == list(range(13, 23)) and per.tree.total() == 10.0
+    assert np.sort(stored_obs(per)).tolist() == list(range(13, 23)) and per.tree.total() == 10.0
 
 
 def test_partly_filled_uniform_buffer_draws_only_stored_slots():

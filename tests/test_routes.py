@@ -10,6 +10,7 @@ from portdock import PortMap, maps
 from portdock.planning import astar
 from portdock.routes import (RouteError, clearance, clearance_profile, collides, plan_route,
                              simplify_turns, smooth, turning_points)
+from conftest import CORRIDOR_MAP as CORRIDOR
 
 
 def circle(radius, n=40, clockwise=False):
@@ -214,3 +215,20 @@ def test_plan_route_rejects_a_path_over_land():
     land[1, 1] = True
     with pytest.raises(ValueError, match="over land"):
         plan_route([(1, 0), (1, 1), (1, 2)], land)
+
+
+# -- bad input (cases found in review) --------------------------------------------------
+def test_routes_refuse_empty_and_impossible_requests():
+    from portdock import routes
+
+    with pytest.raises(ValueError, match="non-empty"):
+        routes.clearance([], CORRIDOR.land)
+    with pytest.raises(ValueError, match="non-empty"):
+        routes.collides(np.zeros((0, 2)), CORRIDOR.land)
+    with pytest.raises(ValueError, match="non-empty"):
+        routes.simplify_turns([], CORRIDOR.land)
+    pts = [(0, 0), (0, 5), (5, 5), (5, 9)]
+    for kwargs, message in [({"samples_per_cell": 0}, "samples_per_cell"), ({"degree": 7}, "degree"),
+                            ({"smoothing": -1}, "smoothing")]:
+        with pytest.raises(ValueError, match=message):
+            routes.smooth(pts, **kwargs)

@@ -7,6 +7,8 @@ import pytest
 import portdock
 from conftest import SMALL_PORT
 from portdock import BatchedPortEnv, PortDockingEnv, PortMap, maps
+from conftest import CORRIDOR_MAP as CORRIDOR
+from portdock import planning
 
 N_ENVS, SEED, M = 8, 123, 30
 
@@ -179,3 +181,36 @@ def test_bad_start_states_raise(port):
     for bad in ([land_state], [-1], [port.land.size]):
         with pytest.raises(ValueError, match="every start state must be a water cell"):
             BatchedPortEnv(env, 2, start_states=bad)
+
+
+# -- bad input (cases found in review) --------------------------------------------------
+def test_batched_start_states_exclude_the_berth():
+    env = PortDockingEnv(CORRIDOR)
+    goal_state = env.model.state(CORRIDOR.goal)
+    with pytest.raises(ValueError, match="not the berth"):
+        BatchedPortEnv(env, 2, start_states=[goal_state])
+
+
+def test_the_batched_env_takes_the_time_limit_of_a_made_env():
+    import gymnasium as gym
+
+    from portdock.env import ENV_ID
+
+    made = gym.make(ENV_ID, port_map=CORRIDOR, max_episode_steps=3)
+    assert BatchedPortEnv(made, 2).max_episode_steps == 3 == planning.horizon_of(made, None)
+    assert BatchedPortEnv(PortDockingEnv(CORRIDOR), 2).max_episode_steps == 400
+
+
+def test_a_saved_batch_continues_exactly_under_another_block_size():
+    env = PortDockingEnv(CORRIDOR, wind="high", expansion_depth=0)
+    a = BatchedPortEnv(env, 3, block=7)
+    a.reset(seed=[1, 2, 3])
+    rng = np.random.default_rng(0)
+    for _ in range(5):
+        a.step(rng.integers(0, 4, 3))
+    b = BatchedPortEnv(env, 3, block=1024)
+    b.load_state_dict(a.state_dict())
+    for _ in range(40):
+        actions = rng.integers(0, 4, 3)
+        for x, y in zip(a.step(actions)[:4], b.step(actions)[:4]):
+            np.testing.assert_array_equal(x, y)

@@ -42,9 +42,12 @@ def test_random_field_is_seeded_and_deterministic():
     assert set(np.unique(a.zones)) <= set(range(6))
 
 
-def test_random_field_rows_sum_to_one():
+def test_random_field_gives_each_cell_its_zones_drift_distribution():
     field = WindField.random((15, 15), "mixed", seed=3, n_zones=5)
-    np.testing.assert_allclose(field.drift_probabilities().sum(axis=-1), 1.0, rtol=0, atol=1e-15)
+    p = field.drift_probabilities()
+    for (r, c), zone in np.ndenumerate(field.zones):
+        assert tuple(p[r, c]) == DRIFT[field.levels[zone]], (r, c)  # exactly the table's row
+    assert len(set(field.levels)) > 1  # mixed: the zones really differ
 
 
 def test_mixed_levels_come_from_low_medium_high():
@@ -104,3 +107,9 @@ def test_bad_zone_tables_raise():
         WindField(np.array([[0, 2]]), ("low", "high"), ("E", "S"))
     with pytest.raises(ValueError, match="2-D array"):
         WindField(np.zeros(3), ("low",), ("E",))
+
+
+# -- bad input (cases found in review) --------------------------------------------------
+def test_zone_indices_must_be_whole():
+    with pytest.raises(ValueError, match="whole zone indices"):
+        WindField(np.array([[0.9, 1.7]]), ("low", "low"), ("E", "E"))

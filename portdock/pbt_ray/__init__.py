@@ -44,16 +44,16 @@ from pathlib import Path
 
 import numpy as np
 
-from .. import checkpoint as ckpt
-from ..dqn import DQNConfig
-from ..pbt import PBTConfig
+from ..learn import checkpoint as ckpt
+from ..learn.dqn import DQNConfig
+from ..learn.pbt import PBTConfig
 from ..provenance import LEARNING_MODULES
 from ..provenance import source_hash as _source_hash
 from .record import RayPBT, _without_rollbacks, initial_rates
 from .trial import INSTALL, PerturbLearningRate, import_tune, member_class, recorder, scheduler
 
-__all__ = ["RayPBT", "PerturbLearningRate", "check_settings", "initial_rates", "member_class", "run",
-           "source_hash", "load_results", "INSTALL", "LOOPBACK", "use_loopback"]
+__all__ = ["RayPBT", "PerturbLearningRate", "check_settings", "initial_rates", "member_class", "run", "source_hash",
+           "load_results", "INSTALL", "LOOPBACK", "use_loopback"]
 
 #: ``ray.init`` settings of a local instance: its processes talk over the loopback address only.
 LOOPBACK = {"_node_ip_address": "127.0.0.1"}

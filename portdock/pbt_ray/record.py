@@ -10,8 +10,8 @@ from types import SimpleNamespace
 
 import numpy as np
 
-from ..dqn import DQNConfig
-from ..pbt import PBT, PBTConfig
+from ..learn.dqn import DQNConfig
+from ..learn.pbt import PBT, PBTConfig
 
 
 def initial_rates(pbt: PBTConfig) -> np.ndarray:

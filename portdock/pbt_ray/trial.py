@@ -13,9 +13,9 @@ from pathlib import Path
 import numpy as np
 import torch
 
-from .. import checkpoint as ckpt
-from ..dqn import DQN, DQNConfig
-from ..pbt import PBTConfig, truncation_selection
+from ..learn import checkpoint as ckpt
+from ..learn.dqn import DQN, DQNConfig
+from ..learn.pbt import PBTConfig, truncation_selection
 
 INSTALL = "pip install -e '.[ray]' (or pip install -r requirements-ray.txt)"
 

@@ -1,0 +1,181 @@
+"""The command line's flags: the parser, its value types and its constants.
+
+Part of :mod:`portdock.cli`.
+"""
+
+from __future__ import annotations
+
+import argparse
+import math
+from pathlib import Path
+
+
+#: Ports with more water cells than this get :func:`portdock.dqn.large_port_config` by default.
+LARGE_WATER = 1_000
+#: Exit status of bad input (as argparse uses).
+EXIT_BAD_INPUT = 2
+#: Exit status after Ctrl-C (128 + SIGINT), once the run is saved.
+EXIT_INTERRUPTED = 130
+#: Image suffixes read as pictures; any other file is read as an ASCII map unless its
+#: first bytes are a picture's signature.
+IMAGE_SUFFIXES = (".png", ".jpg", ".jpeg", ".bmp", ".tif", ".tiff", ".gif", ".webp")
+IMAGE_SIGNATURES = (b"\x89PNG", b"\xff\xd8\xff", b"GIF8", b"BM", b"II*\x00", b"MM\x00*")
+#: Largest seed accepted (seeds are stored as 64-bit signed integers).
+MAX_SEED = 2**63 - 1
+#: Largest training budget accepted, in env steps.
+MAX_STEPS = 10**12
+#: The entries a DQN checkpoint holds (``DQN.save``); a test checks they match.
+DQN_CHECKPOINT_KEYS = ("kind", "config", "seeds", "task", "counters", "seconds", "online", "target", "optimizer",
+                       "replay", "rngs", "envs", "states", "loss", "loss_count", "histories")
+#: Pillow warns above this many pixels (a possible decompression bomb); refused here.
+MAX_IMAGE_PIXELS = 89_478_485
+
+#: The first line of ``--help``.
+DESCRIPTION = "The command line: ``python -m portdock plan`` and ``python -m portdock train``."
+
+EPILOG = """\
+threads: numpy's BLAS and torch run on ONE thread unless --threads N or the environment
+(PORTDOCK_THREADS=N, else OMP_NUM_THREADS) asks for more: these learners' small matrix
+products, split over threads, stall on a busy machine (12 to 15x slower with two threads
+on a loaded 2-core machine).
+
+Bad input ends with one line and exit status 2 before any training; Ctrl-C during
+training saves a checkpoint and prints how to resume (exit status 130)."""
+
+def count_text(value: int) -> str:
+    """A whole number with thin groups of three digits: 160 000."""
+    return f"{value:,}".replace(",", " ")
+
+
+class CLIError(Exception):
+    """A problem with the command line's input, reported in one line."""
+
+
+class _Parser(argparse.ArgumentParser):
+    """argparse with its errors on one line (no usage block), exit status 2."""
+
+    def error(self, message):
+        self.exit(EXIT_BAD_INPUT, f"portdock: error: {message} (see `{self.prog} --help`)\n")
+
+
+# -- flag types: each names what it expects ---------------------------------------------
+def _cell(text: str) -> tuple[int, int]:
+    try:
+        r, c = (int(v) for v in text.split(","))
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected ROW,COL (e.g. 46,3), got {text!r}") from None
+    if r < 0 or c < 0:
+        raise argparse.ArgumentTypeError(f"expected a cell ROW,COL of whole numbers >= 0, got {text!r}")
+    return r, c
+
+
+def _whole(least: int, most: int, what: str):
+    def parse(text: str) -> int:
+        try:
+            value = int(text)
+        except ValueError:
+            value = None
+        if value is None or not least <= value <= most:
+            raise argparse.ArgumentTypeError(f"expected {what}, a whole number from {count_text(least)} to {count_text(most)}; "
+                                             f"got {text!r}")
+        return value
+    return parse
+
+
+_positive_int = _whole(1, MAX_STEPS, "a positive number of env steps")
+def _seed(text: str) -> int:
+    try:
+        value = int(text)
+    except ValueError:
+        value = -1
+    if not 0 <= value <= MAX_SEED:
+        raise argparse.ArgumentTypeError(f"expected a seed, a whole number from 0 to 2^63 - 1; got {text!r}")
+    return value
+
+
+def _finite(text: str) -> float:
+    try:
+        value = float(text)
+    except ValueError:
+        value = math.nan
+        if text.strip().lower() not in ("nan", "+nan", "-nan"):
+            raise argparse.ArgumentTypeError(f"expected a number, got {text!r}") from None
+    if not math.isfinite(value):
+        raise argparse.ArgumentTypeError(f"expected a finite number, got {text!r}")
+    return value
+
+
+def build_parser() -> argparse.ArgumentParser:
+    """The argument parser of ``python -m portdock``."""
+    from ..exact.planning import MAX_EXACT_CELLS
+    from ..world.wind import DIRECTIONS, LEVELS
+
+    p = _Parser(prog="python -m portdock", description=DESCRIPTION, epilog=EPILOG,
+                formatter_class=argparse.RawDescriptionHelpFormatter)
+    sub = p.add_subparsers(dest="command", required=True, parser_class=_Parser)
+
+    def task_args(sp):
+        sp.add_argument("--map", default="bundled",
+                        help="'bundled', 'training' (the small harbour), an image file or an ASCII map file")
+        sp.add_argument("--block", type=_whole(1, 10**6, "pixels per cell"), default=10,
+                        help="pixels per cell for an image map (a larger block gives a smaller grid)")
+        sp.add_argument("--land", choices=["bright", "dark"], default="bright", help="land colour in an image map")
+        sp.add_argument("--start", type=_cell, action="append", help="start cell ROW,COL (repeatable)")
+        sp.add_argument("--goal", type=_cell, help="berth cell ROW,COL")
+        sp.add_argument("--wind", default="medium", choices=[*LEVELS, "mixed"], help="wind level (default medium)")
+        sp.add_argument("--wind-direction", choices=list(DIRECTIONS), help="one direction for every zone")
+        sp.add_argument("--wind-seed", type=_seed, default=0, help="seed of the wind zones")
+        sp.add_argument("--expansion", type=_whole(0, 1000, "an expansion depth"), default=None,
+                        help="expansion depth (default: chosen by the rule)")
+        sp.add_argument("--collision", type=_finite, default=None,
+                        help="reward on hitting land, negative (default -10); deep expansion needs a larger "
+                             "penalty, e.g. -50")
+        sp.add_argument("--max-episode-steps", type=_whole(1, 10**7, "an episode limit in steps"), default=None,
+                        help="episode time limit under which policies are scored (default 400)")
+        sp.add_argument("--seed", type=_seed, default=None, help="training seed (default 0)")
+        sp.add_argument("--steps", type=_positive_int, default=None,
+                        help="a fixed training budget in env steps (default: train until near-optimal on the exact "
+                             "score, at most 60 000 + 100 per water cell)")
+        sp.add_argument("--learner", choices=["improved", "dqn", "ddqn", "ddqn_per"], default=None,
+                        help="the learner, with portdock.improved's settings: 'improved' (the paper's: Double DQN "
+                             "+ PER + the dynamic epsilon of eq. 7 + PBT of 10 members), 'dqn', 'ddqn', 'ddqn_per'; "
+                             "default: Double DQN + PER with --preset's settings")
+        sp.add_argument("--preset", choices=["auto", "small", "large"], default=None,
+                        help="learner settings: 'small' = book_config (the training harbour), 'large' = "
+                             f"large_port_config (the marina); 'auto' (default) picks 'large' above {LARGE_WATER} "
+                             "water cells")
+        sp.add_argument("--max-cells", type=_whole(1, 10**9, "a number of grid cells"), default=MAX_EXACT_CELLS,
+                        help=f"largest grid planned exactly (default {MAX_EXACT_CELLS}: a 400 x 400 grid, about a "
+                             "minute per exact solve); larger grids are refused with the --block that fits")
+        sp.add_argument("--threads", type=_whole(1, 1024, "a number of threads"), default=None,
+                        help="threads for torch (default 1, or PORTDOCK_THREADS / OMP_NUM_THREADS)")
+        sp.add_argument("--no-progress", action="store_true", help="hide the progress bars")
+
+    plan = sub.add_parser("plan", help="train, then plan and smooth a route; write a figure and JSON",
+                          epilog=EPILOG, formatter_class=argparse.RawDescriptionHelpFormatter)
+    task_args(plan)
+    plan.add_argument("--out", type=Path, help="figure file (PNG, SVG, PDF, ...)")
+    plan.add_argument("--json", type=Path, help="summary file (JSON)")
+    plan.add_argument("--min-clearance", type=_finite, default=0.5, help="route clearance from land, cells (>= 0)")
+    plan.add_argument("--checkpoint-dir", type=Path, default=None,
+                      help="folder for agent.pt and run.json (default: none; an interrupted run is saved to "
+                           "a new folder beside --json, --out or here)")
+    plan.add_argument("--resume", action="store_true", help="continue training from --checkpoint-dir's checkpoint")
+    plan.add_argument("--checkpoint-every", type=_positive_int, default=10_000,
+                      help="env steps between checkpoints (with --checkpoint-dir)")
+
+    sub.add_parser("experiment", add_help=False,
+                   help="run (or resume) the paper's convergence experiment and write results/paper_experiment.json "
+                        "(python -m portdock experiment --help)")
+    train = sub.add_parser("train", help="train with checkpoints; resume with --resume",
+                           epilog=EPILOG, formatter_class=argparse.RawDescriptionHelpFormatter)
+    task_args(train)
+    train.add_argument("--config", type=Path, help="JSON file of DQNConfig fields")
+    train.add_argument("--checkpoint-dir", type=Path, required=True, help="folder for agent.pt and run.json")
+    train.add_argument("--resume", action="store_true", help="continue from the folder's checkpoint")
+    train.add_argument("--checkpoint-every", type=_positive_int, default=10_000, help="env steps between checkpoints")
+    train.add_argument("--json", type=Path, help="summary file (JSON) of the run")
+    return p
+
+
+# -- 1. flags and paths, before anything is read or computed -----------------------------

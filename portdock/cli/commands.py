@@ -1,0 +1,280 @@
+"""The two commands, ``plan`` and ``train``: train (with checkpoints and Ctrl-C), then report.
+
+Part of :mod:`portdock.cli`.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+import shlex
+import signal
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+
+from .args import CLIError, EXIT_INTERRUPTED
+from .task import Task
+
+
+def warn_if_the_optimum_does_not_dock(env, scorer, horizon: int) -> float:
+    """Warn on stderr when even the exact optimum may fail to dock; returns its worst success.
+
+    If the same task docks clearly more often with a collision penalty of -50, or with a
+    longer episode limit, that is named as the cause (with the flag that changes it);
+    otherwise the wind itself makes docking uncertain.
+    """
+    from ..exact import planning
+    from ..world.env import PortDockingEnv
+
+    worst = float(planning.policy_statistics(env, scorer.optimal_policy, horizon=horizon).success.min())
+    if worst >= 0.99:
+        return worst
+    rewards = env.model.rewards
+    why = "the wind makes docking uncertain on this task even for the best policy"
+    longer = planning.policy_statistics(env, scorer.optimal_policy, horizon=4 * horizon).success.min()
+    if longer > worst + 0.05:
+        why = (f"it needs more than the {horizon}-step episode limit; with --max-episode-steps {4 * horizon} "
+               f"it docks with probability {longer:.2f}")
+    elif rewards.collision > -50:
+        harsher = PortDockingEnv(env.port_map, wind=env.wind, expansion_depth=env.expansion_depth,
+                                 rewards=dataclasses.replace(rewards, collision=-50.0))
+        policy = planning.value_iteration(harsher, 1.0)[1]
+        alt = float(planning.policy_statistics(env, policy, horizon=horizon).success.min())
+        if alt > worst + 0.05:
+            why = (f"a collision ({rewards.collision:g}) costs less than the expansion penalties on the way in; "
+                   f"with --collision -50 the optimum docks with probability {alt:.2f}")
+    print(f"portdock: warning: even the optimal policy docks with probability only {worst:.2f} from its "
+          f"worst start: {why}.", file=sys.stderr)
+    return worst
+
+
+class _StopOnSignal:
+    """Ctrl-C / SIGTERM set a flag that the training loop reads once per iteration.
+
+    The learner then stops at the end of an iteration, a consistent point to save. A
+    second signal gives up waiting (``KeyboardInterrupt``); an atomic save it cuts short
+    leaves the previous checkpoint in place.
+    """
+
+    def __init__(self):
+        self.signal = None
+        self._before = {}
+
+    def __enter__(self):
+        for sig in (signal.SIGINT, signal.SIGTERM):
+            try:
+                self._before[sig] = signal.signal(sig, self._handle)
+            except ValueError:  # not the main thread: leave signals alone
+                pass
+        return self
+
+    def _handle(self, signum, frame):
+        if self.signal is not None:
+            raise KeyboardInterrupt
+        self.signal = signum
+        print("\nportdock: stopping at the end of this iteration to save the run (press Ctrl-C again to abandon "
+              "the save)", file=sys.stderr, flush=True)
+
+    def __call__(self, agent) -> bool:
+        return self.signal is not None
+
+    def __exit__(self, *exc):
+        for sig, handler in self._before.items():
+            signal.signal(sig, handler)
+        return False
+
+
+def _resume_command(argv, checkpoint_dir: Path) -> str:
+    """The command that continues this run: the same flags, with the checkpoint and ``--resume``."""
+    kept, skip = [], False
+    for a in argv:
+        if skip:
+            skip = False
+            continue
+        if a in ("--checkpoint-dir", "--resume") or a.startswith("--checkpoint-dir="):
+            skip = a == "--checkpoint-dir"
+            continue
+        kept.append(a)
+    return "python -m portdock " + shlex.join([*kept, "--checkpoint-dir", str(checkpoint_dir), "--resume"])
+
+
+def _run_record(agent, argv, status: str, checkpoint: Path | None, until: int) -> dict:
+    from ..exact.evaluation import first_near_optimal
+
+    h = agent.histories[0]
+    last = {k: h[k][-1] for k in ("eval/step", "eval/score", "eval/success", "eval/near_optimal") if h[k]}
+    near = first_near_optimal(h)
+    record = {"command": "python -m portdock " + shlex.join(argv), "status": status,
+              "env_steps": int(agent.step), "until": int(until), "total_steps": int(agent.config.total_steps),
+              "seconds": round(float(agent.seconds), 2), "seeds": list(agent.seeds),
+              "last_evaluation": {k.split("/")[1]: v for k, v in last.items()},
+              "near_optimal_at": near["step"] if near else None,
+              "checkpoint": str(checkpoint) if checkpoint is not None else None}
+    if checkpoint is not None and status == "interrupted":
+        record["resume"] = _resume_command(argv, checkpoint.parent)
+    return record
+
+
+def _free_folder(base: Path) -> Path:
+    for i in range(1, 10_000):
+        candidate = base if i == 1 else base.with_name(f"{base.name}-{i}")
+        if not candidate.exists():
+            return candidate
+    raise CLIError(f"no free folder name beside {base}")  # pragma: no cover
+
+
+def _train(args, task: Task, argv, until: int | None = None):
+    """Build or load the learner and train it under the Ctrl-C guard.
+
+    Returns ``(agent, interrupted, optimal_success, until)``.
+    """
+    from ..learn import checkpoint as ckpt
+    from ..learn.dqn import DQN
+    from ..exact.evaluation import first_near_optimal
+
+    env, cfg, path = task.env, task.config, task.checkpoint
+    if path is not None:
+        for stale in ckpt.remove_stale_temporaries(path):
+            print(f"portdock: removed {stale.name}, left in {stale.parent} by a save that was interrupted",
+                  file=sys.stderr)
+    if task.resume_state is not None:
+        try:
+            agent = DQN.load(path, env)
+        except (KeyError, RuntimeError, TypeError, ValueError) as err:
+            raise CLIError(f"--resume: cannot continue from {path} ({type(err).__name__}: {err}); "
+                           "train afresh in another --checkpoint-dir") from None
+        until = args.steps if args.steps is not None else agent.config.total_steps
+    population = None
+    if task.resume_state is None:
+        seed = args.seed if args.seed is not None else 0
+        if getattr(args, "learner", None) == "improved":
+            from ..learn.improved import improved_pbt
+            from ..learn.pbt import PBT
+
+            population = PBT(env, cfg, improved_pbt(seed))
+            agent = population.agent
+        else:
+            agent = DQN(env, cfg, seeds=[seed])
+        until = cfg.total_steps
+    optimal_success = warn_if_the_optimum_does_not_dock(env, agent.scorer, agent.config.max_episode_steps)
+    auto = args.steps is None and task.resume_state is None  # the port's budget: stop once near-optimal
+    if auto:
+        print(f"portdock: training until near-optimal on the exact score (3 evaluations in a row), at most "
+              f"{until:,} env steps (60 000 + 100 per water cell); --steps sets a fixed budget", file=sys.stderr)
+    guard = _StopOnSignal()
+
+    def callback(a) -> bool:
+        if population is not None:
+            population._callback(a)  # PBT's exploit and explore steps
+        return guard(a) or (auto and any(first_near_optimal(h) for h in a.histories))
+
+    with guard:
+        agent.run(until=until, progress=not args.no_progress, checkpoint_path=path,
+                  checkpoint_every=args.checkpoint_every if path is not None else None, callback=callback,
+                  saver=population.save if population is not None else None)
+        interrupted = guard.signal is not None and agent.step < until
+        if interrupted:
+            if path is None:  # plan without a checkpoint folder: save the run beside its outputs
+                near = next((p for p in (args.json, getattr(args, "out", None)) if p is not None), None)
+                folder = _free_folder((near.parent if near is not None else Path(".")) / "portdock-run")
+                path = folder / "agent.pt"
+                (population or agent).save(path)
+            record = _run_record(agent, argv, "interrupted", path, until)
+            ckpt.atomic_write_text(path.parent / "run.json", json.dumps(record, indent=2))
+            if args.command == "train" and args.json is not None:
+                ckpt.atomic_write_text(args.json, json.dumps(record, indent=2))
+            print(f"portdock: interrupted at {agent.step} of {until} env steps; saved {path} and "
+                  f"{path.parent / 'run.json'}; resume with: {record['resume']}", file=sys.stderr)
+        elif path is not None:
+            ckpt.atomic_write_text(path.parent / "run.json",
+                                   json.dumps(_run_record(agent, argv, "finished", path, until), indent=2))
+    return agent, interrupted, optimal_success, until
+
+
+def plan(args, task: Task, argv) -> int:
+    from ..exact import planning
+    from .. import plotting
+    from ..route import routes
+    from ..route.grid import grid_path as route_grid_path
+    from ..learn.checkpoint import atomic_write, atomic_write_text
+
+    t0 = time.perf_counter()
+    agent, interrupted, optimal_success, _ = _train(args, task, argv)
+    if interrupted:
+        return EXIT_INTERRUPTED
+    seconds = time.perf_counter() - t0
+    env, horizon = task.env, agent.config.max_episode_steps
+    from ..exact.evaluation import first_near_optimal
+    from ..learn.improved import best_learner
+
+    best = best_learner(agent.histories)  # the member near-optimal first, else the best final score
+    policy = agent.greedy_policies()[best]
+    pm = env.port_map
+    start = pm.starts[0]
+    stats = planning.policy_statistics(env, policy, horizon=horizon)
+    grid_path = route_grid_path(env, policy, start, max_steps=horizon)  # a bump against the edge is no move
+    success = grid_path[-1] == pm.goal
+    route = report = None
+    if success:
+        route, report = routes.plan_route(grid_path, pm, min_clearance=args.min_clearance)
+    summary = {
+        "map": pm.name, "start": list(start), "goal": list(pm.goal), "wind": args.wind,
+        "expansion_depth": env.expansion_depth, "max_episode_steps": horizon,
+        "grid_path": [list(map(int, c)) for c in grid_path],
+        "turning_points": [list(map(int, c)) for c in routes.turning_points(grid_path)] if success else [],
+        "route": np.round(route.points, 4).tolist() if route is not None else [],
+        "success": bool(success),
+        "collision_free": bool(route is not None and not routes.collides(route.points, pm.land)),
+        "min_clearance": float(report.clearance) if report is not None else None,
+        "min_clearance_m": report.clearance_m if report is not None else None,
+        "policy_return": float(stats.returns[0]),
+        "optimal_return": float(agent.scorer.g_star[0]),
+        "success_probability": float(stats.success[0]),
+        "optimal_success_probability": optimal_success,
+        "env_steps": int(agent.step), "seconds": round(seconds, 2),
+        "learner": getattr(args, "learner", None) or "ddqn_per", "member": best, "members": agent.members,
+        "near_optimal": first_near_optimal(agent.histories[best]) is not None,
+    }
+    if args.json:
+        atomic_write_text(args.json, json.dumps(summary, indent=2))
+    if args.out:
+        import matplotlib
+
+        matplotlib.use("Agg")
+        import matplotlib.pyplot as plt
+
+        fig, ax = plt.subplots(figsize=(8, 6))
+        plotting.plot_map(pm, env.model.layers, ax=ax, title=f"{pm.name}: {args.wind} wind")
+        lines, labels = [grid_path], ["grid path"]
+        if route is not None:
+            lines.append(route.points)
+            labels.append("smoothed route")
+        plotting.plot_paths(lines, labels, ax=ax)
+        atomic_write(args.out, lambda f: fig.savefig(f, format=args.out.suffix[1:].lower(), dpi=110,
+                                                     bbox_inches="tight"))
+        plt.close(fig)
+    print(f"{'docked' if success else 'did not dock'}: policy return {summary['policy_return']:.2f} "
+          f"(optimum {summary['optimal_return']:.2f}), {summary['env_steps']} env steps, {seconds:.1f} s")
+    return 0 if success else 1
+
+
+def train_command(args, task: Task, argv) -> int:
+    from ..learn.checkpoint import atomic_write_text
+
+    agent, interrupted, _, until = _train(args, task, argv)
+    if interrupted:
+        return EXIT_INTERRUPTED
+    if args.json is not None:
+        atomic_write_text(args.json, json.dumps(_run_record(agent, argv, "finished", task.checkpoint, until),
+                                                indent=2))
+    h = agent.histories[0]
+    score = h["eval/score"][-1] if h["eval/score"] else None
+    print(f"trained to {agent.step} env steps; last exact score {score}; checkpoint {task.checkpoint}")
+    return 0
+
+
+def one_line(err: BaseException) -> str:
+    return " ".join(str(err).split()) or type(err).__name__

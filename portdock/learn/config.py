@@ -1,0 +1,218 @@
+"""The hyperparameters of :class:`portdock.dqn.DQN`: :class:`DQNConfig` (no torch needed).
+
+One dataclass with a docstring per field, checked when it is made, so that a bad
+``--config`` file or ``dataclasses.replace(config, ...)`` fails at once with one line
+that names the field. Which bootstrapped target the learner uses is one named choice,
+:attr:`DQNConfig.target` (``"double"``, ``"dqn"`` or ``"none"``; see :data:`TARGETS`).
+
+Introduced in chapter 3, *DQN*.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+from dataclasses import dataclass
+
+import numpy as np
+
+from .schedules import ExponentialSchedule, LinearSchedule, PaperEpsilon
+
+__all__ = ["DQNConfig", "POTENTIALS", "TARGETS", "EPSILONS", "FEATURES"]
+
+#: The shaping potentials :class:`DQNConfig` knows (its ``potential`` field).
+POTENTIALS = ("distance", "chart", "chart_q")
+
+#: The bootstrapped targets, :attr:`DQNConfig.target`: what each one is, and the
+#: ``double`` / ``target_network`` fields that select it (the fields checkpoints,
+#: results files and ``--config`` files store).
+TARGETS = {
+    "double": ("Double DQN, eq. (4): the online net chooses a*, the target net evaluates it",
+               {"double": True, "target_network": True}),
+    "dqn": ("DQN, eq. (3): the max over the target net", {"double": False, "target_network": True}),
+    "none": ("eq. (2): bootstrap from the online net itself, no target network",
+             {"double": False, "target_network": False}),
+}
+
+#: The ε schedules (:meth:`DQNConfig.epsilon_schedule`) and the state features.
+EPSILONS = ("linear", "exponential", "paper")
+FEATURES = ("fourier", "local", "coords", "onehot")
+
+#: Integer fields and the least value each may take.
+_INTEGERS = {"batch_size": 1, "buffer_size": 1, "total_steps": 1, "n_envs": 1, "eval_every": 1,
+             "target_update_period": 1, "updates_per_iteration": 1, "max_episode_steps": 1, "learning_starts": 0,
+             "train_episode_steps": 1}
+#: Fields that must be finite numbers.
+_NUMBERS = ("gamma", "learning_rate", "epsilon_start", "epsilon_end", "epsilon_fraction", "start_share", "alpha",
+            "beta", "priority_eps", "shaping", "huber_delta", "max_grad_norm", "beta_end")
+
+
+@dataclass(frozen=True)
+class DQNConfig:
+    """Hyperparameters of :class:`DQN`.
+
+    The fields in the first group default to the paper's Table II; the others are this
+    package's choices (Table II's "iterations in model update, 10^4" is read as the PBT
+    interval, see :mod:`portdock.pbt`). The defaults are Double DQN with prioritized
+    replay, the paper's learner; ``double=False, prioritized=False`` is plain DQN.
+    Chapters vary them with ``dataclasses.replace(config, learning_rate=3e-4)`` or
+    :func:`book_config`.
+    """
+
+    # -- the paper's Table II --------------------------------------------------------
+    batch_size: int = 32
+    """minibatch size per gradient step (Table II: 32)"""
+    buffer_size: int = 10_000
+    """replay memory size per learner (Table II: 10 000)"""
+    gamma: float = 0.9
+    """discount factor (Table II: 0.9; the book uses 0.99, see chapter 3)"""
+    learning_rate: float = 1e-4
+    """Adam learning rate (Table II: initial learning rate 1e-4)"""
+    epsilon_start: float = 1.0
+    """initial exploration rate (Table II: 1), where every schedule starts"""
+    alpha: float = 0.5
+    """priority exponent α of eq. (5) (Table II: 0.5)"""
+    beta: float = 0.5
+    """importance-weight exponent β (Table II: 0.5)"""
+    # -- the algorithm ---------------------------------------------------------------
+    double: bool = True
+    """Double DQN target, eq. (4); False gives the DQN target of eq. (3)"""
+    prioritized: bool = True
+    """prioritized replay (eqs. 5-6); False samples uniformly"""
+    target_network: bool = True
+    """bootstrap from a periodically copied target network; False uses the online net (eq. 2)"""
+    target_update_period: int = 500
+    """gradient updates between hard copies into the target network (Algorithm 1, line 15)"""
+    beta_end: float | None = None
+    """anneal β linearly to this value over ``total_steps`` (None: keep β fixed)"""
+    priority_eps: float = 1e-3
+    """ε of eq. (6), ``p = |δ| + ε``, so no transition has zero priority"""
+    # -- exploration -------------------------------------------------------------------
+    epsilon: str = "linear"
+    """ε schedule over env steps: "linear", "exponential" or "paper" (eq. 7)"""
+    epsilon_end: float = 0.05
+    """final exploration rate of the linear and paper schedules; the exponential schedule
+    passes it at the end of ``epsilon_fraction`` and keeps decaying towards 0 (chapter 6)"""
+    epsilon_fraction: float = 0.3
+    """fraction of ``total_steps`` over which ε falls"""
+    shaping: float = 0.0
+    """potential-based shaping scale: Φ = shaping * potential (0 = no shaping)"""
+    potential: str = "distance"
+    """the shaping potential: "distance" (:func:`distance_potential`), "chart"
+    (:func:`chart_potential`, the windless optimum on the known chart) or "chart_q"
+    (:func:`chart_action_values`, the windless optimal *action* values, added to the
+    network's output as look-ahead advice)"""
+    exploring_starts: bool = False
+    """start training episodes at uniformly random water cells instead of the map's starts"""
+    start_share: float = 0.0
+    """with exploring starts, the share of training episodes that start at the map's own
+    starts instead (where the policy is scored); 0 = all at random water cells. Where
+    episodes start changes no optimal policy."""
+    # -- scale -------------------------------------------------------------------------
+    total_steps: int = 200_000
+    """environment steps per learner"""
+    n_envs: int = 16
+    """parallel episodes per learner"""
+    learning_starts: int = 1_000
+    """env steps per learner before the first gradient step"""
+    updates_per_iteration: int = 1
+    """gradient steps after each step of the ``n_envs`` episodes"""
+    hidden: tuple[int, ...] = (256, 256)
+    """hidden layer widths of the MLP"""
+    features: str = "fourier"
+    """state features: "fourier", "local", "coords" or "onehot" (see networks.state_features)"""
+    huber_delta: float = 1.0
+    """Huber loss threshold"""
+    max_grad_norm: float = 10.0
+    """gradient clipping per learner (global L2 norm)"""
+    max_episode_steps: int = 400
+    """time limit under which policies are scored (the environment's)"""
+    train_episode_steps: int | None = None
+    """time limit of a training episode (None: ``max_episode_steps``); shorter episodes
+    restart more often, which with exploring starts spreads the data over the port.
+    Truncated transitions are bootstrapped, so this changes no optimal policy."""
+    eval_every: int = 5_000
+    """env steps per learner between exact evaluations of the greedy policy"""
+
+    def __post_init__(self):
+        if isinstance(self.hidden, list):  # accept a list (JSON, a --config file), store a tuple
+            object.__setattr__(self, "hidden", tuple(self.hidden))
+        for name, allowed in (("potential", POTENTIALS), ("epsilon", EPSILONS), ("features", FEATURES)):
+            if getattr(self, name) not in allowed:
+                raise ValueError(f"{name} must be one of {', '.join(map(repr, allowed))}, got {getattr(self, name)!r}")
+        for name in ("double", "prioritized", "target_network", "exploring_starts"):
+            if not isinstance(getattr(self, name), bool):
+                raise ValueError(f"{name} must be True or False, got {getattr(self, name)!r}")
+        for name, least in _INTEGERS.items():
+            value = getattr(self, name)
+            if value is None and name == "train_episode_steps":
+                continue
+            if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or value < least:
+                raise ValueError(f"{name} must be an integer >= {least}, got {value!r}")
+        if not (isinstance(self.hidden, tuple) and all(
+                isinstance(h, (int, np.integer)) and not isinstance(h, bool) and h >= 1 for h in self.hidden)):
+            raise ValueError(f"hidden must be a tuple of positive layer widths such as (64, 64), got {self.hidden!r}")
+        for name in _NUMBERS:
+            value = getattr(self, name)
+            if value is None and name == "beta_end":
+                continue
+            if isinstance(value, bool) or not isinstance(value, (int, float, np.floating, np.integer)) \
+                    or not np.isfinite(value):
+                raise ValueError(f"{name} must be a finite number, got {value!r}")
+        for holds, message in self._range_checks():
+            if not holds:
+                raise ValueError(message)
+
+    def _range_checks(self) -> list:
+        """``(holds, what it should be)`` for every field whose range is limited."""
+        return [
+            (0.0 <= self.gamma <= 1.0, f"gamma must be in [0, 1], got {self.gamma}"),
+            (self.learning_rate > 0, f"learning_rate must be positive, got {self.learning_rate}"),
+            (0.0 < self.epsilon_start <= 1.0, f"epsilon_start must be in (0, 1], got {self.epsilon_start}"),
+            (0.0 <= self.epsilon_end <= self.epsilon_start,
+             f"epsilon_end must be in [0, epsilon_start] = [0, {self.epsilon_start}], got {self.epsilon_end}"),
+            (0.0 < self.epsilon_fraction <= 1.0, f"epsilon_fraction must be in (0, 1], got {self.epsilon_fraction}"),
+            (0.0 <= self.start_share < 1.0, f"start_share must be in [0, 1), got {self.start_share}"),
+            (self.alpha >= 0 and self.beta >= 0, f"alpha and beta must be >= 0, got {self.alpha}, {self.beta}"),
+            (self.beta_end is None or self.beta_end >= 0, f"beta_end must be >= 0 or None, got {self.beta_end}"),
+            (self.priority_eps >= 0, f"priority_eps must be >= 0, got {self.priority_eps}"),
+            (self.huber_delta > 0, f"huber_delta must be positive, got {self.huber_delta}"),
+            (self.max_grad_norm > 0, f"max_grad_norm must be positive, got {self.max_grad_norm}"),
+            (self.epsilon == "linear" or 0 < self.epsilon_end < self.epsilon_start,
+             f"the {self.epsilon} schedule never reaches 0 and must fall: give "
+             f"0 < epsilon_end < epsilon_start, got {self.epsilon_end} and {self.epsilon_start}"),
+        ]
+
+    @property
+    def target(self) -> str:
+        """The bootstrapped target, one of :data:`TARGETS`: ``"double"``, ``"dqn"`` or ``"none"``."""
+        if not self.target_network:
+            return "none"
+        return "double" if self.double else "dqn"
+
+    def with_target(self, target: str) -> "DQNConfig":
+        """A copy that bootstraps with ``target`` (``"double"``, ``"dqn"`` or ``"none"``)."""
+        if target not in TARGETS:
+            raise ValueError(f"target must be one of {', '.join(map(repr, TARGETS))}, got {target!r}")
+        return dataclasses.replace(self, **TARGETS[target][1])
+
+    def epsilon_schedule(self):
+        """The ε schedule (a callable of the env step) this config describes."""
+        duration = max(1, int(self.epsilon_fraction * self.total_steps))
+        if self.epsilon == "linear":
+            return LinearSchedule(self.epsilon_start, self.epsilon_end, duration)
+        if self.epsilon == "exponential":
+            decay = (self.epsilon_end / self.epsilon_start) ** (1.0 / duration) if self.epsilon_end > 0 else 0.0
+            return ExponentialSchedule(self.epsilon_start, 0.0, decay)
+        return PaperEpsilon.fitted(duration, eps_min=self.epsilon_end, eps_start=self.epsilon_start)
+
+    def to_json(self) -> str:
+        """The config as JSON (checkpoints store it)."""
+        return json.dumps(dataclasses.asdict(self))
+
+    @classmethod
+    def from_json(cls, text: str) -> "DQNConfig":
+        """Rebuild a config from :meth:`to_json`."""
+        data = json.loads(text)
+        data["hidden"] = tuple(data["hidden"])
+        return cls(**data)

@@ -1,0 +1,309 @@
+"""The paper's improved Double DQN, assembled: Double DQN + PER + dynamic ε + PBT of the learning rate.
+
+Chapters 3 to 7 build each improvement alone; this module puts them together, as the
+paper's Section III does, and names the arms the paper compares it with:
+
+=============  ======================================================================
+``dqn``        DQN: the target of eq. (3), uniform replay, linear ε
+``ddqn``       Double DQN: the target of eq. (4), uniform replay, linear ε
+``ddqn_per``   Double DQN + prioritized replay (eqs. 5-6, α = β = 0.5), linear ε
+``improved``   Double DQN + PER + the dynamic ε of eq. (7) + Population Based Training
+               of the learning rate (10 members, Eval = mean of the last 10 episode
+               returns, truncation 20 %, perturbation × U[0.8, 1.2]): the paper's learner
+=============  ======================================================================
+
+All four share one base (:func:`base_config`): the same network, minibatch, replay
+size, updates per env step, exploration budget and help from the chart, so that they
+differ only in what the paper changes. :data:`TABLE_II` names every value of the paper's
+Table II, whether it is kept, and where not, why, with the measurement that shows it.
+
+:func:`paper_task` is the paper's task on the bundled marina (medium wind, zones drawn at
+random, the rule's expansion depth, a collision penalty of -50 that keeps docking optimal
+at every wind level and direction); :func:`train` trains any arm on any task and
+:func:`train_cached` reuses a trained agent from :mod:`portdock.cache`.
+:func:`default_budget` is the budget the command line gives a port it has never seen:
+train until near-optimal on the exact score, up to a cap that grows with the water cells.
+
+Introduced in chapter 8, *The improved learner on the marina*.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import time
+import warnings
+from dataclasses import dataclass
+from typing import NamedTuple
+
+import numpy as np
+
+from .dqn import DQN, DQNConfig, book_config
+from ..exact.evaluation import first_near_optimal
+from .pbt import PBT, PBTConfig
+
+__all__ = ["LEARNERS", "PAPER_COLLISION", "paper_task", "base_config", "learner_config", "improved_pbt", "TABLE_II",
+           "TableRow", "default_budget", "train", "train_cached", "Trained", "check_learner", "populations_for",
+           "best_learner"]
+
+#: The arms, in the order the book shows them: name -> label.
+LEARNERS = {"dqn": "DQN", "ddqn": "Double DQN", "ddqn_per": "Double DQN + PER", "improved": "improved"}
+
+#: The collision reward of the paper's task ("a great penalty value", Section IV).
+PAPER_COLLISION = -50.0
+
+
+def check_learner(name: str) -> str:
+    """``name`` if it is one of :data:`LEARNERS`, else a ValueError that lists them."""
+    if name not in LEARNERS:
+        raise ValueError(f"unknown learner {name!r}; choose one of {', '.join(LEARNERS)}")
+    return name
+
+
+def paper_task(port_map=None, wind: str = "medium", wind_seed: int = 0, collision: float = PAPER_COLLISION,
+               wind_direction: str | None = None, expansion_depth: int | None = None):
+    """The paper's task: a port (default the bundled marina) under wind, with the rule's expansion.
+
+    Medium wind with its zones drawn at random (``wind_seed``), the expansion depth of
+    :func:`portdock.expansion.choose_depth` unless given, and a collision reward of -50:
+    with the default -10, deep expansion can make crashing optimal (chapter 9 shows it).
+    """
+    from ..world import maps
+    from ..world.env import PortDockingEnv
+    from ..world.model import Rewards
+
+    port_map = maps.bundled() if port_map is None else port_map
+    return PortDockingEnv(port_map, wind=wind, wind_seed=wind_seed, wind_direction=wind_direction,
+                          expansion_depth=expansion_depth, rewards=Rewards(collision=collision))
+
+
+#: The settings every arm shares, as changes to :func:`portdock.dqn.book_config` (see TABLE_II):
+#: a (128, 128) network, 2 updates of 64 per step of the 16 episodes, a memory that keeps the
+#: whole budget, ε falling over the first 5 % of it, and the chart's help as windless action
+#: values (``potential="chart_q"``, chapter 8) with half the training episodes starting at the
+#: map's own starts (``start_share``) and half at random water cells.
+BASE = {"hidden": (128, 128), "batch_size": 64, "buffer_size": 300_000, "updates_per_iteration": 2,
+        "target_update_period": 250, "epsilon_fraction": 0.05, "potential": "chart_q", "shaping": 1.0,
+        "start_share": 0.5, "eval_every": 5_000}
+
+
+def default_budget(port_map) -> int:
+    """The training budget (env steps per learner) for a port: 60 000 + 100 per water cell.
+
+    A cap, not a target: the command line and :func:`train` with ``stop="best"`` stop as
+    soon as the learner counts as near-optimal on the exact score. The training harbour
+    (149 water cells) gets 74 900, the marina (2 540) 314 000.
+    """
+    return int(60_000 + 100 * int(np.asarray(port_map.water).sum()))
+
+
+def base_config(port_map=None, **changes) -> DQNConfig:
+    """The settings all four arms share, for ``port_map`` (budget :func:`default_budget`), with ``changes``."""
+    budget = {} if port_map is None else {"total_steps": default_budget(port_map)}
+    return book_config(**{**BASE, **budget, **changes})
+
+
+#: What each arm changes in :func:`base_config`.
+ARM_CHANGES = {"dqn": {"double": False, "prioritized": False},
+               "ddqn": {"double": True, "prioritized": False},
+               "ddqn_per": {"double": True, "prioritized": True},
+               "improved": {"double": True, "prioritized": True, "epsilon": "paper"}}
+
+
+def learner_config(learner: str, port_map=None, **changes) -> DQNConfig:
+    """The :class:`DQNConfig` of arm ``learner`` (the members' config for ``improved``)."""
+    return base_config(port_map, **{**ARM_CHANGES[check_learner(learner)], **changes})
+
+
+def improved_pbt(seed: int = 0, **changes) -> PBTConfig:
+    """The improved learner's Population Based Training (see :data:`TABLE_II`)."""
+    base = dict(members=10, interval=1_250, truncation=0.2, perturb=(0.8, 1.2), lr_range=(1e-4, 1e-3),
+                eval_episodes=10, ranking="returns", seed=seed)
+    return PBTConfig(**{**base, **changes})
+
+
+@dataclass(frozen=True)
+class TableRow:
+    """One value of the paper's Table II and what this package does with it."""
+
+    parameter: str
+    paper: str
+    here: str
+    kept: bool
+    why: str
+
+
+#: Every value of the paper's Table II: kept, or changed and why (with the measurement).
+TABLE_II = (
+    TableRow("minibatch", "32", "64", False,
+             "2 updates of 64 per step of the 16 episodes, 8 sampled transitions per env step; on the marina "
+             "the learner is arithmetic-bound, and large_port_config's 4 updates of 256 cost 8 times as much; "
+             "chapter 8's experiment measures what 8 per env step reach with the chart's action values as help"),
+    TableRow("replay memory size", "10 000", "300 000", False,
+             "the whole budget is kept: with 100 000, tuning runs that had been near-optimal fell back once "
+             "their first data were overwritten; the marina has 2 540 x 4 state-actions"),
+    TableRow("discount factor", "0.9", "0.99", False,
+             "with 0.9 the discounted optimum does not dock from a start 80-114 moves away (chapter 3)"),
+    TableRow("initial learning rate", "1e-4", "1e-4 .. 1e-3", False,
+             "PBT draws each member's initial rate log-uniformly from [1e-4, 1e-3], Table II's value the "
+             "lowest; a first tuning population drawn from [3e-4, 3e-3] ended at its low end (chapter 8 plots "
+             "where the experiment's populations went)"),
+    TableRow("initial exploration", "1", "1", True, "ε starts at 1 (eq. 7 fitted so that ε(0) = 1)"),
+    TableRow("iterations in model update", "10^4", "1 250", False,
+             "read as updates between PBT rounds; with 2 updates per step of the 16 episodes, 10^4 would "
+             "give 3 rounds in the marina's budget of 314 000 env steps, 1 250 gives 31 (one every 10 000 "
+             "env steps)"),
+    TableRow("parallel nodes", "10", "10", True, "10 members, one stacked network, one batched call for all"),
+    TableRow("α", "0.5", "0.5", True, "priority exponent of eq. (5)"),
+    TableRow("β", "0.5", "0.5", True, "importance-weight exponent, fixed"),
+)
+
+
+class Trained(NamedTuple):
+    """What :func:`train` returns."""
+
+    learner: str
+    policies: np.ndarray
+    """``(M, S)`` the greedy policy of every learner (member) at the end"""
+    histories: list
+    """one :class:`portdock.dqn.DQN` history per learner"""
+    best: int
+    """the learner whose run counted as near-optimal first (else the best final worst-start score)"""
+    seconds: float
+    """wall clock of training and evaluation"""
+    extra: dict
+    """for ``improved``: the PBT ``lineage``, ``lr_history``, ``eval_history`` and ``schedule`` of ``best``"""
+    agent: object = None
+    """the trained :class:`DQN` or :class:`PBT` (None when loaded from the cache)"""
+
+
+def populations_for(learner: str, seeds) -> list:
+    """How :func:`train` groups ``seeds``: one stacked :class:`DQN`, or one PBT population per seed."""
+    seeds = [int(s) for s in ([seeds] if np.isscalar(seeds) else seeds)]
+    return [[s] for s in seeds] if learner == "improved" else [seeds]
+
+
+def best_learner(histories) -> int:
+    """The learner whose run counted as near-optimal first, else the one with the best final worst-start score."""
+    hits = [first_near_optimal(h) for h in histories]
+    reached = [i for i, h in enumerate(hits) if h is not None]
+    if reached:
+        return min(reached, key=lambda i: hits[i]["step"])
+    return int(np.argmax([min(h["eval/score"][-1]) if h["eval/score"] else -np.inf for h in histories]))
+
+
+def _stopper(stop: str):
+    if stop not in ("none", "best", "median", "all"):
+        raise ValueError(f"stop must be 'none', 'best', 'median' or 'all', got {stop!r}")
+
+    def should_stop(histories) -> bool:
+        if stop == "none":
+            return False
+        hits = sum(first_near_optimal(h) is not None for h in histories)
+        need = {"best": 1, "median": (len(histories) + 1) // 2, "all": len(histories)}[stop]
+        return hits >= need
+    return should_stop
+
+
+def _arguments(env, learner: str, config, seeds) -> tuple:
+    """``(config, seeds)`` of :func:`train`: the arm's default config for the task's port, seeds as ints."""
+    check_learner(learner)
+    config = learner_config(learner, env.unwrapped.port_map) if config is None else config
+    return config, [int(s) for s in ([seeds] if np.isscalar(seeds) else seeds)]
+
+
+def _check_resumed(path, found, wanted, found_pbt=None, wanted_pbt=None) -> None:
+    """Refuse to continue a checkpoint written with other settings (one line, what to do)."""
+    if found != wanted or found_pbt != wanted_pbt:
+        raise ValueError(f"the checkpoint {path} was written with other settings; remove it to start afresh")
+
+
+def train(env, learner: str = "improved", seeds=(0,), config: DQNConfig | None = None,
+          pbt: PBTConfig | None = None, until: int | None = None, stop: str = "none", progress: bool = True,
+          checkpoint_path=None, checkpoint_every: int | None = None, resume: bool = False) -> Trained:
+    """Train arm ``learner`` on ``env``; returns a :class:`Trained`.
+
+    For ``dqn``, ``ddqn`` and ``ddqn_per`` one learner per seed, all stacked in one
+    :class:`DQN`; for ``improved`` one population of ``pbt.members`` members (its
+    :class:`PBTConfig` seed is the given seed; give one seed). ``config`` defaults to
+    :func:`learner_config` for the task's port, ``until`` to its budget. ``stop``:
+    ``"none"`` trains the whole budget, ``"best"`` stops once one learner counts as
+    near-optimal, ``"median"`` once half of them do, ``"all"`` once all do. With
+    ``checkpoint_path`` the run is saved every ``checkpoint_every`` env steps, at the end and
+    on Ctrl-C; ``resume=True`` continues it from there.
+    """
+    config, seeds = _arguments(env, learner, config, seeds)
+    should_stop = _stopper(stop)
+    t0 = time.perf_counter()
+    if learner == "improved":
+        if len(seeds) != 1:
+            raise ValueError(f"the improved learner trains one population per call: give one seed, got {seeds}")
+        pbt = improved_pbt(seeds[0]) if pbt is None else dataclasses.replace(pbt, seed=seeds[0])
+        from pathlib import Path
+
+        if resume and checkpoint_path is not None and Path(checkpoint_path).is_file():
+            runner = PBT.load(checkpoint_path, env)
+            _check_resumed(checkpoint_path, runner.agent.config, config, runner.pbt, pbt)
+        else:
+            runner = PBT(env, config, pbt)
+        runner.run(until=until, progress=progress, stop=lambda p: should_stop(p.agent.histories),
+                   checkpoint_path=checkpoint_path, checkpoint_every=checkpoint_every)
+        agent = runner.agent
+    else:
+        from pathlib import Path
+
+        if resume and checkpoint_path is not None and Path(checkpoint_path).is_file():
+            runner = agent = DQN.load(checkpoint_path, env)
+            _check_resumed(checkpoint_path, agent.config, config)
+            if agent.seeds != seeds:
+                raise ValueError(f"the checkpoint {checkpoint_path} holds seeds {agent.seeds}, not {seeds}; "
+                                 "remove it to start afresh")
+        else:
+            runner = agent = DQN(env, config, seeds=seeds)
+        agent.run(until=until, progress=progress, callback=lambda a: should_stop(a.histories),
+                  checkpoint_path=checkpoint_path, checkpoint_every=checkpoint_every)
+    seconds = time.perf_counter() - t0
+    best = best_learner(agent.histories)
+    extra = {}
+    if learner == "improved":
+        extra = {"lineage": runner.lineage, "lr_history": runner.lr_history, "eval_history": runner.eval_history,
+                 "schedule": runner.schedule_of(best)}
+    return Trained(learner, agent.greedy_policies(), agent.histories, best, seconds, extra, runner)
+
+
+def train_cached(env, learner: str = "improved", seeds=(0,), config: DQNConfig | None = None,
+                 pbt: PBTConfig | None = None, until: int | None = None, stop: str = "none",
+                 progress: bool = True, cache=None) -> Trained:
+    """:func:`train`, or the same agent from the cache if it was trained before.
+
+    The key covers the task, the learner, its settings, the seeds, ``until``, ``stop``
+    and the learning code (:mod:`portdock.cache`). A cached entry is re-scored exactly
+    before use; one that is unreadable or scores differently is retrained with a warning.
+    A cache folder that cannot be written warns once and the agent is simply not stored.
+    """
+    from .. import cache as cache_mod
+    from .checkpoint import task_fingerprint
+    from ..exact.evaluation import Scorer
+    from ..provenance import source_hash
+
+    config, seeds = _arguments(env, learner, config, seeds)
+    if learner == "improved":
+        pbt = improved_pbt(seeds[0]) if pbt is None else dataclasses.replace(pbt, seed=seeds[0])
+    store = cache_mod.AgentCache() if cache is None else cache
+    key = cache_mod.entry_key(task=task_fingerprint(env.unwrapped.model), learner=learner,
+                              config=config.to_json(), pbt=dataclasses.asdict(pbt) if pbt else None,
+                              seeds=seeds, until=until, stop=stop, source=source_hash())
+    scorer = Scorer(env.unwrapped, horizon=config.max_episode_steps)
+
+    def rescore(policies):
+        return [float(s.score.min()) for s in scorer.many(policies)]
+
+    entry = store.load(key, rescore=rescore)
+    if entry is not None:
+        return Trained(learner, entry["policies"], entry["histories"], best_learner(entry["histories"]), entry["seconds"],
+                       entry["extra"], None)
+    result = train(env, learner, seeds, config, pbt, until, stop, progress)
+    try:
+        store.store(key, result.policies, rescore(result.policies), result.histories, result.extra, result.seconds)
+    except cache_mod.CacheError as err:
+        warnings.warn(f"{err}; the trained agent is not cached", stacklevel=2)
+    return result

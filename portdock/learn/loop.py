@@ -1,0 +1,170 @@
+"""The training loop of :class:`portdock.dqn.DQN`: evaluations, callbacks, checkpoints, Ctrl-C.
+
+:func:`run` alternates the agent's :meth:`~portdock.dqn.DQN.collect` (one step of every
+learner's episodes) and :meth:`~portdock.dqn.DQN.update` (its gradient steps), scores
+the greedy policies exactly every ``eval_every`` env steps (:func:`evaluate`, the history
+format in :data:`HISTORY_KEYS`), asks a callback after every iteration (Population Based
+Training hooks in here), saves checkpoints and turns a Ctrl-C into a saved checkpoint
+and a :class:`KeyboardInterrupt` between two iterations, so an interrupt loses no run.
+
+Introduced in chapter 3, *DQN*.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import signal
+import threading
+import time
+
+import numpy as np
+from tqdm.auto import tqdm
+
+from ..exact.evaluation import first_near_optimal
+
+__all__ = ["HISTORY_KEYS", "new_history", "evaluate", "run", "train_dqn"]
+
+#: The entries of a learner's history: per finished episode (``charts/episodic_return``,
+#: ``charts/episode_step``) and per evaluation (all the others).
+HISTORY_KEYS = ("charts/episodic_return", "charts/episode_step", "eval/step", "eval/updates", "eval/seconds",
+                "eval/score", "eval/success", "eval/near_optimal", "eval/q_start", "charts/epsilon",
+                "charts/learning_rate", "losses/td_loss", "charts/SPS")
+
+
+def new_history() -> dict:
+    """An empty history: a list per :data:`HISTORY_KEYS` entry."""
+    return {k: [] for k in HISTORY_KEYS}
+
+
+def evaluate(agent, sps: float) -> None:
+    """Score every learner's greedy policy exactly and append to its history."""
+    q_all = agent.action_values()
+    starts = agent.env.model.start_states()
+    scores = agent.score_policies(q_all.argmax(axis=-1))
+    for m, (h, s) in enumerate(zip(agent.histories, scores)):
+        h["eval/step"].append(agent.step)
+        h["eval/updates"].append(agent.updates)
+        h["eval/seconds"].append(round(agent.seconds, 3))
+        h["eval/score"].append(s.score.tolist())
+        h["eval/success"].append(s.success.tolist())
+        h["eval/near_optimal"].append(s.near_optimal)
+        # the net learns Q* - Φ; adding Φ back puts its estimate on the env's own scale
+        h["eval/q_start"].append((q_all[m, starts].max(axis=-1) + agent.potential[starts]).tolist())
+        h["charts/epsilon"].append(float(agent.epsilon(agent.step)))
+        h["charts/learning_rate"].append(float(agent.optimizer.lr[m]))
+        h["losses/td_loss"].append(float(agent._loss_sum[m] / max(agent._loss_count, 1)))
+        h["charts/SPS"].append(round(sps, 1))
+    agent._loss_sum[:] = 0.0
+    agent._loss_count = 0
+
+
+def _check_every(checkpoint_every) -> None:
+    if checkpoint_every is not None and (isinstance(checkpoint_every, bool) or
+                                         not isinstance(checkpoint_every, (int, np.integer)) or checkpoint_every < 1):
+        raise ValueError(f"checkpoint_every must be a positive number of env steps (or None: only at the end), "
+                         f"got {checkpoint_every!r}")
+
+
+def _iterate(agent, callback) -> bool:
+    """One iteration: collect, learn (after ``learning_starts``), ask the callback; True: stop."""
+    cfg = agent.config
+    tick = time.perf_counter()
+    agent.collect()
+    if agent.step >= cfg.learning_starts:
+        for _ in range(cfg.updates_per_iteration):
+            agent.update()
+    stop = callback is not None and bool(callback(agent))
+    agent.seconds += time.perf_counter() - tick
+    return stop
+
+
+def run(agent, until: int | None = None, progress: bool = True, stop_when_near_optimal: bool = False,
+        checkpoint_path=None, checkpoint_every: int | None = None, callback=None, saver=None) -> list[dict]:
+    """Train ``agent`` until ``until`` env steps per learner (default ``total_steps``).
+
+    Evaluates every ``eval_every`` steps, and once more when a run ends at or past the
+    budget (``total_steps``) between two evaluations, so the last entry of each history
+    scores the final weights (a run extended past the budget later keeps that entry);
+    with ``stop_when_near_optimal`` stops once every learner counts as near-optimal
+    (:func:`first_near_optimal`). With ``checkpoint_path`` saves a checkpoint every
+    ``checkpoint_every`` steps and at the end (``saver(path)`` writes it where given;
+    default the agent's ``save``). ``callback(agent)`` runs after every iteration; a true
+    return value stops training. A Ctrl-C stops training after the iteration under way,
+    saves the checkpoint (with ``checkpoint_path``) and raises :class:`KeyboardInterrupt`.
+    Returns the histories, one per learner.
+    """
+    cfg = agent.config
+    until = cfg.total_steps if until is None else int(until)
+    saver = agent.save if saver is None else saver
+    _check_every(checkpoint_every)
+    bar = tqdm(total=until, initial=agent.step, disable=not progress, unit="step", desc="DQN")
+    next_eval = (agent.step // cfg.eval_every + 1) * cfg.eval_every
+    next_ckpt = None
+    if checkpoint_path is not None and checkpoint_every:
+        next_ckpt = (agent.step // checkpoint_every + 1) * checkpoint_every
+    t0, s0 = time.perf_counter(), agent.step
+
+    def sps() -> float:
+        return (agent.step - s0) * agent.members / max(time.perf_counter() - t0, 1e-9)
+
+    with deferred_interrupt() as interrupted:
+        while agent.step < until:
+            stop = _iterate(agent, callback)
+            bar.update(cfg.n_envs)
+            if interrupted.is_set():  # Ctrl-C: finish the iteration, save, then stop
+                bar.close()
+                if checkpoint_path is not None:
+                    saver(checkpoint_path)
+                raise KeyboardInterrupt(f"training interrupted at {agent.step} env steps per learner" +
+                                        (f"; checkpoint saved to {checkpoint_path}" if checkpoint_path else ""))
+            if stop:
+                break
+            if agent.step >= next_eval:
+                agent.evaluate(sps())
+                next_eval += cfg.eval_every
+                bar.set_postfix(score=f"{np.mean([h['eval/score'][-1] for h in agent.histories]):.3f}")
+                if stop_when_near_optimal and all(first_near_optimal(h) for h in agent.histories):
+                    break
+            if next_ckpt is not None and agent.step >= next_ckpt:
+                saver(checkpoint_path)
+                next_ckpt += checkpoint_every
+    if agent.step >= cfg.total_steps and agent.histories[0]["eval/step"][-1:] != [agent.step]:
+        agent.evaluate(sps())  # the budget ran out between evaluations: score the final weights too
+    bar.close()
+    if checkpoint_path is not None:
+        saver(checkpoint_path)
+    return agent.histories
+
+
+@contextlib.contextmanager
+def deferred_interrupt():
+    """Within the block, a first Ctrl-C (SIGINT) only sets the yielded event.
+
+    :func:`run` checks it after each iteration, so an interrupt never lands halfway
+    through a step of the learners; a second Ctrl-C interrupts at once. Outside the main
+    thread, or where SIGINT has a handler of its own, nothing is changed (the event never
+    sets).
+    """
+    event = threading.Event()
+    if threading.current_thread() is not threading.main_thread() or \
+            signal.getsignal(signal.SIGINT) is not signal.default_int_handler:
+        yield event
+        return
+
+    def handler(signum, frame):
+        if event.is_set():
+            raise KeyboardInterrupt
+        event.set()
+
+    previous = signal.signal(signal.SIGINT, handler)
+    try:
+        yield event
+    finally:
+        signal.signal(signal.SIGINT, previous)
+
+
+def train_dqn(env, config, seeds=(0,), progress: bool = True, **run_kwargs) -> list[dict]:
+    """Train one learner per seed side by side and return their histories."""
+    from .agent import DQN
+
+    return DQN(env, config, seeds).run(progress=progress, **run_kwargs)

@@ -1,0 +1,323 @@
+"""Q-networks for many independent learners at once, and their optimizer.
+
+Every comparison in the book trains several seeds, and Population Based Training trains
+several members. Instead of a Python loop over networks, :class:`StackedQNetwork` holds
+``M`` independent MLPs as one set of tensors with a leading member axis, and evaluates all
+of them with one batched matrix product per layer (``torch.baddbmm``), as PureJaxRL does
+with ``vmap``. Member ``m`` only ever sees its own weights, its own gradients and its own
+learning rate: :class:`StackedAdam` is Adam with a learning rate per member, and
+:meth:`StackedAdam.clip_grad_norm_` clips each member's gradient on its own.
+
+The input of a state is a fixed feature vector looked up from a table
+(:func:`state_features`): Fourier features of the cell's coordinates, which let an MLP
+resolve single cells of the grid, and the 5 x 5 window of obstacles and penalties around
+it.
+
+Training computes in numpy on the same memory: :class:`NumpyQNetwork` is the stacked MLP's
+forward pass and its backward pass written out (checked against torch's autograd by the
+tests), and :class:`StackedAdam` steps with torch's fused Adam kernel. At these sizes a
+torch call, with autograd's bookkeeping, costs more than its arithmetic; the update of one
+learner takes a third of the time it took through autograd (``benchmarks/dqn_costs.py``).
+
+Introduced in chapter 3, *DQN*.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import math
+import warnings
+
+import numpy as np
+import torch
+import torch.nn.functional as F
+from torch import nn
+
+from ..world.env import encode
+from ..world.model import PortModel
+
+# StackedAdam makes each parameter a view of the columns of one (M, P) tensor, strided along
+# the member axis; torch warns once that such a gradient misses its layout contract (made
+# for distributed buckets), which costs nothing here
+warnings.filterwarnings("ignore", message="grad and param do not obey the gradient layout contract")
+
+__all__ = ["state_features", "StackedLinear", "StackedQNetwork", "NumpyQNetwork", "StackedAdam", "flush_denormals"]
+
+
+def state_features(model: PortModel, kind: str = "fourier", n_frequencies: int = 6) -> np.ndarray:
+    """``(S, D)`` float32 input features of every state.
+
+    - ``"coords"``: the scaled row and column.
+    - ``"local"``: ``coords`` and the 5 x 5 obstacle / penalty window (see
+      :func:`portdock.env.encode`).
+    - ``"fourier"``: ``local`` plus ``sin`` and ``cos`` of ``pi 2^j x`` for each scaled
+      coordinate ``x`` and ``j < n_frequencies`` (with 6, the finest has 32 half-periods
+      across the port).
+    - ``"onehot"``: one column per state (a table in disguise).
+    """
+    states = np.arange(model.n_states)
+    if kind in ("coords", "local", "onehot"):
+        return encode(model, kind, states).astype(np.float32)
+    if kind != "fourier":
+        raise ValueError(f"unknown feature kind {kind!r}; choose coords, local, fourier or onehot")
+    local = encode(model, "local", states)
+    coords = local[:, :2].astype(np.float64)
+    freqs = math.pi * 2.0 ** np.arange(n_frequencies)
+    angles = coords[:, :, None] * freqs  # (S, 2, F)
+    fourier = np.concatenate([np.sin(angles), np.cos(angles)], axis=-1).reshape(len(states), -1)
+    return np.concatenate([local, fourier], axis=1).astype(np.float32)
+
+
+class StackedLinear(nn.Module):
+    """``M`` independent linear layers: ``y[m] = x[m] @ W[m] + b[m]``.
+
+    Initialised like ``torch.nn.Linear`` (uniform in ``+-1/sqrt(in_features)``), each
+    member from its own ``torch.Generator`` so member ``m``'s start does not depend on how
+    many members there are.
+    """
+
+    def __init__(self, generators: list[torch.Generator], in_features: int, out_features: int):
+        super().__init__()
+        bound = 1.0 / math.sqrt(in_features)
+        w = [torch.empty(in_features, out_features).uniform_(-bound, bound, generator=g) for g in generators]
+        b = [torch.empty(1, out_features).uniform_(-bound, bound, generator=g) for g in generators]
+        self.weight = nn.Parameter(torch.stack(w))
+        self.bias = nn.Parameter(torch.stack(b))
+
+    def forward(self, x: torch.Tensor) -> torch.Tensor:
+        """``x`` of shape ``(M, B, in_features)`` -> ``(M, B, out_features)``."""
+        return torch.baddbmm(self.bias, x, self.weight)
+
+
+class StackedQNetwork(nn.Module):
+    """``M`` MLP Q-networks over a fixed state-feature table.
+
+    ``forward(states)`` takes integer states ``(M, B)`` and returns Q-values
+    ``(M, B, n_actions)``; member ``m`` evaluates its own row of states.
+    """
+
+    def __init__(self, features: np.ndarray, seeds: list[int], hidden=(256, 256), n_actions: int = 4):
+        super().__init__()
+        self.register_buffer("features", torch.as_tensor(features, dtype=torch.float32))
+        gens = [torch.Generator().manual_seed(int(s)) for s in seeds]
+        sizes = [self.features.shape[1], *hidden, n_actions]
+        self.layers = nn.ModuleList(StackedLinear(gens, a, b) for a, b in zip(sizes[:-1], sizes[1:]))
+        self.members = len(seeds)
+
+    def forward(self, states: torch.Tensor) -> torch.Tensor:
+        """Q-values ``(M, B, n_actions)`` of integer states ``(M, B)``."""
+        x = F.embedding(states, self.features)  # features[states], as one row lookup
+        *hidden, last = self.layers
+        for layer in hidden:  # layer.forward, without nn.Module's call overhead
+            x = torch.relu_(torch.baddbmm(layer.bias, x, layer.weight))
+        return torch.baddbmm(last.bias, x, last.weight)
+
+    def all_q_values(self) -> torch.Tensor:
+        """Q-values ``(M, S, n_actions)`` of every state, for every member."""
+        states = torch.arange(self.features.shape[0]).expand(self.members, -1)
+        with torch.no_grad():
+            return self(states)
+
+
+class NumpyQNetwork:
+    """A :class:`StackedQNetwork` evaluated, and differentiated, by hand in numpy.
+
+    Holds numpy views of the network's weights and biases (``Tensor.numpy()`` copies
+    nothing), so it always computes with the network's current parameters, and whatever
+    writes them (Adam, a target copy, a PBT exploit) is seen at once. The training loop
+    of :class:`portdock.dqn.DQN` runs on it: its minibatches are a few hundred rows
+    through layers of 64 to 256 units, where each torch call (and autograd's bookkeeping
+    around it) costs more than its arithmetic. :meth:`forward` is the same computation as
+    :meth:`StackedQNetwork.forward`, :meth:`backward` the chain rule through it written
+    out; tests check both against torch and its autograd.
+    """
+
+    def __init__(self, net: StackedQNetwork):
+        self.features = net.features.numpy()
+        self.weights = [layer.weight.detach().numpy() for layer in net.layers]  # (M, in, out) views
+        self.biases = [layer.bias.detach().numpy() for layer in net.layers]  # (M, 1, out) views
+
+    def forward(self, states: np.ndarray) -> list[np.ndarray]:
+        """Every layer's output for integer states ``(M, B)``: ``[x, h_1, ..., q]``.
+
+        ``x = features[states]`` is the input, ``h_k = relu(h_{k-1} W_k + b_k)`` the hidden
+        layers and the last entry the Q-values ``(M, B, n_actions)``; :meth:`backward`
+        needs them all.
+        """
+        x = self.features[states]
+        outputs = [x]
+        last = len(self.weights) - 1
+        for k, (w, b) in enumerate(zip(self.weights, self.biases)):
+            x = np.matmul(x, w)  # one batched product for all M members
+            x += b
+            if k < last:
+                np.maximum(x, 0.0, out=x)  # ReLU
+            outputs.append(x)
+        return outputs
+
+    def q_values(self, states: np.ndarray) -> np.ndarray:
+        """Q-values ``(M, B, n_actions)`` of integer states ``(M, B)``."""
+        return self.forward(states)[-1]
+
+    def backward(self, outputs: list[np.ndarray], grad_q: np.ndarray, grads: list[np.ndarray]) -> None:
+        """Write the gradient of ``sum(grad_q * q)`` by every parameter into ``grads``.
+
+        ``outputs`` is :meth:`forward`'s list, ``grad_q`` the loss's gradient by the
+        Q-values of its first ``B = grad_q.shape[1]`` rows (later rows, such as the
+        successor states of a TD target, take no part), and ``grads`` arrays shaped like
+        the parameters, in :meth:`StackedQNetwork.parameters` order ``[W_1, b_1, W_2,
+        ...]`` (:meth:`StackedAdam.numpy_grads`). Going down from the output, with
+        ``d`` the gradient by layer ``k``'s pre-activation:
+        ``dL/dW_k = h_{k-1}^T d``, ``dL/db_k = sum_rows d`` and the layer below gets
+        ``d W_k^T``, times ``relu'``, which is 1 where ``h_{k-1} > 0`` and 0 elsewhere.
+        """
+        rows = grad_q.shape[1]
+        d = grad_q
+        for k in range(len(self.weights) - 1, -1, -1):
+            h = outputs[k][:, :rows]  # this layer's input
+            np.matmul(h.transpose(0, 2, 1), d, out=grads[2 * k])  # dL/dW_k
+            np.sum(d, axis=1, keepdims=True, out=grads[2 * k + 1])  # dL/db_k
+            if k:
+                d = np.matmul(d, self.weights[k].transpose(0, 2, 1))
+                d *= h > 0  # through the ReLU
+
+
+
+@contextlib.contextmanager
+def flush_denormals():
+    """Inside the block, float32 numbers below ``1.2e-38`` count as zero (``torch.set_flush_denormal``).
+
+    Adam's first moment shrinks by ``beta1 = 0.9`` at every step where a gradient is 0 (a
+    dead ReLU unit), and after some 800 such steps it is *denormal*, a number x86 CPUs
+    compute with 10 to 100 times slower: a tenth of the moments were, and made the whole
+    Adam step three times slower. Flushing them to 0 changes a parameter by less than
+    ``1e-30``. Torch cannot report the setting, so on leaving the block it is off again.
+    """
+    torch.set_flush_denormal(True)
+    try:
+        yield
+    finally:
+        torch.set_flush_denormal(False)
+
+
+class StackedAdam:
+    """Adam (Kingma & Ba) over stacked parameters with one learning rate per member.
+
+    ``lr`` is a float tensor ``(M,)``; ``lr[m]`` scales member ``m``'s update and nothing
+    else, so Population Based Training can change one member's rate (or copy another's
+    state) by writing a slice. Everything else is elementwise, as in ``torch.optim.Adam``.
+
+    The optimizer keeps all parameters in one ``(M, P)`` tensor, :attr:`flat` (row ``m``
+    is member ``m``'s ``P`` numbers), and their gradients in another, :attr:`flat_grad`:
+    on construction every parameter, and its ``.grad``, becomes a view of its columns, so
+    the network computes with them as before and backward accumulates into
+    :attr:`flat_grad` in place. Then an update, a ``zero_grad`` and the per-member
+    gradient clipping (:meth:`clip_grad_norm_`) are a handful of array operations,
+    however many layers there are. ``exp_avg`` and ``exp_avg_sq`` are lists of views
+    shaped like the parameters.
+
+    :meth:`step` runs torch's fused Adam kernel on each member's row;
+    :meth:`clip_grad_norm_` computes in numpy on a view of the same memory
+    (``Tensor.numpy()`` copies nothing), since on arrays of a few thousand numbers an
+    elementwise torch call costs 3 to 10 microseconds and the numpy call a third of that.
+    A test checks the step against ``torch.optim.Adam``.
+    """
+
+    def __init__(self, params, lr, betas=(0.9, 0.999), eps: float = 1e-8):
+        self.params = list(params)
+        members = self.params[0].shape[0]
+        self.lr = torch.as_tensor(lr, dtype=torch.float32).expand(members).clone()
+        self.betas, self.eps = betas, eps
+        self.step_count = torch.zeros(members)
+        with torch.no_grad():
+            self.flat = torch.cat([p.detach().reshape(members, -1) for p in self.params], dim=1)
+        self.flat_grad = torch.zeros_like(self.flat)
+        self._exp_avg, self._exp_avg_sq = torch.zeros_like(self.flat), torch.zeros_like(self.flat)
+        self._grads = self._views(self.flat_grad)
+        for p, data, grad in zip(self.params, self._views(self.flat), self._grads):
+            p.data = data
+            p.grad = grad
+        self.exp_avg, self.exp_avg_sq = self._views(self._exp_avg), self._views(self._exp_avg_sq)
+        # each member's row of the parameters, gradients, moments and step count, for step()
+        self._rows = [list(t.unbind(0)) for t in (self.flat, self.flat_grad, self._exp_avg, self._exp_avg_sq)]
+        self._rows.append([self.step_count[m:m + 1] for m in range(members)])
+
+    def _views(self, flat: torch.Tensor) -> list[torch.Tensor]:
+        """Views of the columns of ``flat`` shaped like each parameter."""
+        views, start = [], 0
+        for p in self.params:
+            size = p[0].numel()
+            views.append(flat[:, start:start + size].view(p.shape))
+            start += size
+        return views
+
+    def _adopt_grads(self) -> None:
+        """Copy any gradient assigned from outside (``p.grad = ...``) into :attr:`flat_grad`.
+
+        A missing gradient (``None``) counts as zero.
+        """
+        for p, g in zip(self.params, self._grads):
+            if p.grad is not g:
+                g.copy_(p.grad) if p.grad is not None else g.zero_()
+                p.grad = g
+
+    def zero_grad(self) -> None:
+        """Zero every gradient (in place: they stay views of :attr:`flat_grad`)."""
+        self.flat_grad.zero_()
+        for p, g in zip(self.params, self._grads):
+            if p.grad is not g:
+                p.grad = g
+
+    def numpy_grads(self) -> list[np.ndarray]:
+        """Numpy views of every parameter's gradient, in parameter order (columns of :attr:`flat_grad`).
+
+        A hand-written backward pass (:meth:`NumpyQNetwork.backward`) writes into these.
+        """
+        return [g.numpy() for g in self._grads]
+
+    def clip_grad_norm_(self, max_norm: float) -> torch.Tensor:
+        """Scale each member's gradient to a global L2 norm of at most ``max_norm``; returns the norms ``(M,)``."""
+        self._adopt_grads()
+        g = self.flat_grad.numpy()  # the same memory, in numpy (see the class docstring)
+        norms = np.sqrt(np.einsum("mp,mp->m", g, g))  # each member's global L2 norm
+        g *= np.minimum(max_norm / (norms + 1e-6), 1.0)[:, None]
+        return torch.from_numpy(norms)
+
+    def step(self) -> None:
+        """One Adam update of every member.
+
+        Runs torch's fused Adam kernel (the one ``torch.optim.Adam(fused=True)`` calls):
+        one pass over each member's row of :attr:`flat`, its gradient and moments, instead
+        of a dozen elementwise passes. Members that share a learning rate share a call.
+        """
+        self._adopt_grads()
+        self.step_count += 1  # the kernel reads the step counts; torch.optim increments them first
+        by_rate: dict[float, list[int]] = {}
+        for m, lr in enumerate(self.lr.tolist()):
+            by_rate.setdefault(lr, []).append(m)
+        b1, b2 = self.betas
+        rows = self._rows
+        for lr, members in by_rate.items():
+            torch._fused_adam_([rows[0][m] for m in members], [rows[1][m] for m in members],
+                               [rows[2][m] for m in members], [rows[3][m] for m in members], [],
+                               [rows[4][m] for m in members], lr=lr, beta1=b1, beta2=b2, weight_decay=0.0,
+                               eps=self.eps, amsgrad=False, maximize=False)
+
+    def state_dict(self) -> dict:
+        """Tensors that restore the optimizer exactly."""
+        return {"lr": self.lr.clone(), "step_count": self.step_count.clone(),
+                "exp_avg": [t.clone() for t in self.exp_avg], "exp_avg_sq": [t.clone() for t in self.exp_avg_sq]}
+
+    def load_state_dict(self, state: dict) -> None:
+        """Restore what :meth:`state_dict` saved."""
+        self.lr.copy_(state["lr"])
+        self.step_count.copy_(state["step_count"])
+        for dst, src in zip(self.exp_avg + self.exp_avg_sq, state["exp_avg"] + state["exp_avg_sq"]):
+            dst.copy_(src)
+
+    def copy_member(self, src: int, dst: int) -> None:
+        """Copy member ``src``'s moments, step count and learning rate onto member ``dst``."""
+        for t in (self._exp_avg, self._exp_avg_sq):
+            t[dst] = t[src]
+        self.step_count[dst] = self.step_count[src]
+        self.lr[dst] = self.lr[src]

@@ -1,0 +1,56 @@
+"""The settings the book's chapters train with: :func:`book_config` and :func:`large_port_config`.
+
+Each preset is a :class:`portdock.learn.config.DQNConfig` with a few fields changed, and
+every deviation from the paper's Table II is shown in a chapter. No torch is needed.
+
+Introduced in chapter 3, *DQN*.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from types import MappingProxyType
+
+from .config import TARGETS, DQNConfig
+
+__all__ = ["book_config", "large_port_config", "LARGE_PORT"]
+
+
+def book_config(**changes) -> DQNConfig:
+    """The settings the book's chapters use, with ``changes`` applied.
+
+    ``changes`` may name the bootstrapped target as ``target="double" | "dqn" | "none"``
+    (see :data:`portdock.learn.config.TARGETS`) instead of its fields.
+
+    Deviations from Table II, each shown in a chapter: ``gamma=0.99`` (with 0.9 the
+    optimal discounted policy never docks, chapter 3), ``learning_rate=1e-3`` (1e-4 is
+    ten times slower to converge at this scale), exploring starts with 100-step training
+    episodes and shaping by the chart potential (plain ε-greedy from the map's starts does
+    not find the berth, chapter 3), a small MLP (64, 64) and 16 episodes per learner.
+    """
+    base = DQNConfig(gamma=0.99, learning_rate=1e-3, n_envs=16, batch_size=64, updates_per_iteration=2,
+                     hidden=(64, 64), target_update_period=250, exploring_starts=True, shaping=1.0,
+                     potential="chart", train_episode_steps=100, epsilon_fraction=0.3,
+                     total_steps=40_000, eval_every=1_000)
+    target = changes.pop("target", None)
+    config = dataclasses.replace(base, **changes)
+    return config if target is None else config.with_target(target)
+
+
+#: What :func:`large_port_config` changes in :func:`book_config` (read-only).
+LARGE_PORT = MappingProxyType({"hidden": (128, 128), "batch_size": 256, "buffer_size": 100_000,
+                               "updates_per_iteration": 4, "epsilon_fraction": 0.05, "total_steps": 300_000,
+                               "eval_every": 2_500})
+
+
+def large_port_config(**changes) -> DQNConfig:
+    """The book's settings for a port the size of the bundled marina, with ``changes`` applied.
+
+    :func:`book_config` is sized for the 12 x 18 training harbour. For the 50 x 70 marina
+    :data:`LARGE_PORT` gives a (128, 128) network, minibatches of 256, a replay memory of
+    100 000 and 4 updates per step of the episodes, for 300 000 env steps, with ε falling
+    over the first 5 % of them. How it was found and what it reaches (seeds near-optimal,
+    median steps) are measured by ``benchmarks/convergence.py`` (row ``ddqn_per_large``;
+    the README gives the command, the machine and the figures).
+    """
+    return book_config(**{**LARGE_PORT, **changes})

@@ -1,0 +1,323 @@
+"""Replay memory: uniform :class:`ReplayBuffer`, the :class:`SumTree` and :class:`PrioritizedReplayBuffer`.
+
+Introduced in chapter 5, *Prioritized replay*. The prioritized buffer follows Section III.A
+and Algorithm 1 of the paper (proportional prioritization of Schaul et al., 2016):
+
+- eq. (6): a transition's priority is ``p_i = |delta_i| + eps``;
+- eq. (5): it is drawn with probability ``P(i) = p_i^alpha / sum_k p_k^alpha``;
+- Algorithm 1, line 9: importance weights ``w_i = (N * P(i))^(-beta)``, normalised by their
+  maximum over the sampled batch (as in Schaul et al.), so that the largest is 1.
+
+**One implementation, a member axis.** :class:`portdock.dqn.DQN` trains ``M`` learners
+side by side, each with its own memory. Every array here has a leading member axis
+(row ``m`` is member ``m``'s memory) and every operation is one pass of numpy calls for
+all members; each member draws from its own ``numpy.random.Generator``. A buffer made
+with one ``rng`` is the single memory chapter 5 teaches (``M = 1``): it takes and returns
+arrays without the member axis. Made with ``rngs=[g_0, ..., g_{M-1}]`` it is ``M``
+memories whose arrays are ``(M, ...)``. Member ``m`` of a stacked buffer draws exactly
+what a single buffer holding its transitions draws with its generator, to the bit.
+
+Both buffers return a :class:`ReplaySample` that carries ``indices`` and ``weights``; the
+uniform buffer returns weights of 1 and ignores ``update_priorities``, so a learner never
+branches on the buffer class.
+"""
+
+from __future__ import annotations
+
+import json
+from typing import NamedTuple
+
+import numpy as np
+
+from ..validate import check_rng, positive_int
+from .sumtree import SumTree
+
+__all__ = ["ReplaySample", "ReplayBuffer", "SumTree", "PrioritizedReplayBuffer"]
+
+
+class ReplaySample(NamedTuple):
+    """A minibatch of transitions, the same type from either buffer.
+
+    ``indices`` are the buffer slots drawn (pass them back to ``update_priorities``);
+    ``weights`` (float32) are the importance-sampling weights ``w_j`` of Algorithm 1, all
+    1 when sampling is uniform. Rewards are float32, actions int64, ``terminated`` bool.
+    Arrays are ``(B, ...)`` from a single buffer, ``(M, B, ...)`` from ``M`` members.
+    """
+
+    obs: np.ndarray
+    actions: np.ndarray
+    rewards: np.ndarray
+    next_obs: np.ndarray
+    terminated: np.ndarray
+    indices: np.ndarray
+    weights: np.ndarray
+
+
+# ufunc reductions: x.min(), x.max() without their Python wrappers (hot paths)
+_min, _max = np.minimum.reduce, np.maximum.reduce
+
+
+class ReplayBuffer:
+    """Ring buffer of the last ``capacity`` transitions, sampled uniformly with replacement.
+
+    Args:
+        capacity: the replay memory size ``N`` per member (Table II: 10 000).
+        obs_shape: shape of one observation (``()`` for a state index).
+        obs_dtype: dtype of observations.
+        rng: the ``numpy.random.Generator`` of a single memory (default: a fresh one).
+        rngs: instead of ``rng``, one generator per member: ``M = len(rngs)`` memories
+            whose arrays carry a leading member axis. Every member adds the same number of
+            transitions per step, so the ring position and size are shared; the contents
+            and the generators are not.
+    """
+
+    def __init__(self, capacity: int, obs_shape=(), obs_dtype=np.int64, rng=None, *, rngs=None):
+        self.single = rngs is None
+        if self.single:
+            self.rngs = [check_rng(rng)]
+        else:
+            self.rngs = list(rngs)
+            if not self.rngs or not all(isinstance(g, np.random.Generator) for g in self.rngs):
+                raise TypeError("rngs must be a non-empty list of numpy.random.Generator, one per member")
+        self.members = M = len(self.rngs)
+        self.capacity = N = positive_int("capacity", capacity)
+        self.obs_shape = (obs_shape,) if isinstance(obs_shape, int) else tuple(obs_shape)
+        self.obs_dtype = obs_dtype
+        self._obs = np.zeros((M, N, *self.obs_shape), dtype=obs_dtype)
+        self._next_obs = np.zeros_like(self._obs)
+        self._actions = np.zeros((M, N), dtype=np.int64)
+        self._rewards = np.zeros((M, N), dtype=np.float32)
+        self._terminated = np.zeros((M, N), dtype=bool)
+        self._member_rows = np.arange(M)[:, None]
+        self._offsets = self._member_rows * N  # slot i of member m is row m N + i of the flat views
+        self._flat = {k: getattr(self, "_" + k).reshape(M * N, *getattr(self, "_" + k).shape[2:])
+                      for k in ("obs", "actions", "rewards", "next_obs", "terminated")}  # views, no copies
+        self._pos = 0  # the slot the next transition goes to
+        self._size = 0
+
+    @property
+    def rng(self) -> np.random.Generator:
+        """A single memory's generator."""
+        return self.rngs[0]
+
+    def __len__(self) -> int:
+        """The number of transitions each member has stored (at most ``capacity``)."""
+        return self._size
+
+    def add(self, obs, actions, rewards, next_obs, terminated) -> np.ndarray:
+        """Store a batch of ``n`` transitions per member; return their slots ``(n,)``.
+
+        Arrays are ``(n, ...)`` for a single memory, ``(M, n, ...)`` for ``M``. The oldest
+        transitions are overwritten once the buffer is full; if ``n`` exceeds ``capacity``
+        only the newest ``capacity`` of the batch are kept.
+        """
+        actions = np.asarray(actions)
+        lead = (actions.shape[:1] if actions.ndim == 1 else (-1,)) if self.single else \
+            (actions.shape if actions.ndim == 2 and actions.shape[0] == self.members else (-1, -1))
+        n = lead[-1]
+        if n < 1:
+            raise ValueError(f"actions must be a non-empty 1-D batch, got shape {actions.shape}" if self.single
+                             else f"actions must be a ({self.members}, n) batch, got shape {actions.shape}")
+        batch = {}
+        for name, arr, tail in (("obs", obs, self.obs_shape), ("actions", actions, ()),
+                                ("rewards", rewards, ()), ("next_obs", next_obs, self.obs_shape),
+                                ("terminated", terminated, ())):
+            arr = np.asarray(arr)
+            if arr.shape != (*lead, *tail):
+                raise ValueError(f"{name} has shape {arr.shape}, expected {(*lead, *tail)}" +
+                                 (f" (a batch of {n} transitions, as in actions)" if self.single else " as the actions"))
+            batch[name] = arr[None] if self.single else arr
+        skip = max(0, n - self.capacity)  # overwritten within this very batch
+        slots = (self._pos + skip + np.arange(n - skip)) % self.capacity
+        for name, arr in batch.items():
+            getattr(self, "_" + name)[:, slots] = arr[:, skip:]
+        self._pos = (self._pos + n) % self.capacity
+        self._size = min(self._size + n, self.capacity)
+        return slots
+
+    def _check_can_sample(self, batch_size) -> int:
+        batch_size = positive_int("batch_size", batch_size)
+        if self._size == 0:
+            raise ValueError("cannot sample from an empty replay buffer: add transitions first")
+        return batch_size
+
+    def _gather(self, indices: np.ndarray, weights: np.ndarray) -> ReplaySample:
+        """The ``(M, B)`` transitions at ``indices``, without the member axis for a single memory."""
+        f = self._flat
+        if self.single:  # one memory: plain 1-D gathers
+            i = indices[0]
+            return ReplaySample(f["obs"][i], f["actions"][i], f["rewards"][i], f["next_obs"][i], f["terminated"][i],
+                                i, weights[0])
+        i = indices + self._offsets
+        return ReplaySample(f["obs"][i], f["actions"][i], f["rewards"][i], f["next_obs"][i], f["terminated"][i],
+                            indices, weights)
+
+    def sample(self, batch_size: int, beta: float | None = None) -> ReplaySample:
+        """Draw ``batch_size`` transitions per member uniformly with replacement (``beta`` is ignored).
+
+        The weights are all 1, so the same learner code serves both buffers.
+        """
+        batch_size = self._check_can_sample(batch_size)
+        indices = np.stack([g.integers(0, self._size, size=batch_size) for g in self.rngs])
+        return self._gather(indices, np.ones(indices.shape, dtype=np.float32))
+
+    def update_priorities(self, indices, td_errors) -> None:
+        """Do nothing: uniform replay has no priorities (kept so learners need no branch)."""
+
+    # -- one member as a single buffer, and checkpoints --------------------------------
+    _ARRAYS = ("obs", "next_obs", "actions", "rewards", "terminated")
+
+    def _single(self) -> "ReplayBuffer":
+        return ReplayBuffer(self.capacity, self.obs_shape, self.obs_dtype)
+
+    def member(self, m: int) -> "ReplayBuffer":
+        """A copy of member ``m``'s memory as a single buffer.
+
+        Its generator starts from a copy of member ``m``'s, so sampling from it leaves
+        training untouched (and neither sees the other's later changes).
+        """
+        single = self._single()
+        single.load_state_dict(self._member_state(m))
+        return single
+
+    def _member_state(self, m: int) -> dict:
+        state = {k: getattr(self, "_" + k)[m] for k in self._ARRAYS}
+        return dict(state, pos=self._pos, size=self._size, rng=json.dumps(self.rngs[m].bit_generator.state))
+
+    def state_dict(self) -> dict:
+        """Everything needed to continue exactly: contents, ring position, generator states.
+
+        Tensors, numbers and a JSON string, as ``torch.load(weights_only=True)`` accepts; a
+        single memory's arrays are stored without the member axis.
+        """
+        import torch  # only checkpoints need torch; the buffers themselves do not
+
+        state = {k: torch.as_tensor((getattr(self, "_" + k)[0] if self.single else getattr(self, "_" + k)).copy())
+                 for k in self._ARRAYS}
+        state.update(pos=self._pos, size=self._size)
+        if self.single:
+            state["rng"] = json.dumps(self.rng.bit_generator.state)
+        else:
+            state["rngs"] = json.dumps([g.bit_generator.state for g in self.rngs])
+        return state
+
+    def load_state_dict(self, state: dict) -> None:
+        """Restore :meth:`state_dict`; the number of members, capacity and observation shape must match."""
+        obs = np.asarray(state["obs"])
+        mine = self._obs.shape[1:] if self.single else self._obs.shape
+        if obs.shape != mine:
+            raise ValueError(f"state holds observations of shape {obs.shape}, this buffer {mine} (capacity, *obs_shape)"
+                             if self.single else f"state holds memories of shape {obs.shape}, this buffer {mine} "
+                             "(M, capacity)")
+        for name in self._ARRAYS:
+            getattr(self, "_" + name)[...] = np.asarray(state[name])
+        self._pos, self._size = int(state["pos"]), int(state["size"])
+        rngs = [json.loads(state["rng"])] if self.single else json.loads(state["rngs"])
+        for g, s in zip(self.rngs, rngs):
+            g.bit_generator.state = s
+
+
+class PrioritizedReplayBuffer(ReplayBuffer):
+    """Proportional prioritized replay (Schaul et al., 2016; the paper's eqs. 5-6).
+
+    A :class:`SumTree` per member holds ``p_i^alpha`` for every stored transition. New
+    transitions get the largest priority their member has seen so far (Algorithm 1,
+    line 5; ``p1 = 1`` at the start), so that they are replayed soon, before their TD
+    error is known.
+
+    Args:
+        capacity, obs_shape, obs_dtype, rng, rngs: as for :class:`ReplayBuffer`.
+        alpha: how much prioritization is used, eq. (5): 0 is uniform (Table II: 0.5).
+        eps: the small constant of eq. (6) that keeps every priority positive.
+    """
+
+    def __init__(self, capacity: int, obs_shape=(), obs_dtype=np.int64, alpha: float = 0.5,
+                 eps: float = 1e-3, rng=None, *, rngs=None):
+        super().__init__(capacity, obs_shape, obs_dtype, rng, rngs=rngs)
+        if not alpha >= 0:
+            raise ValueError(f"alpha must be non-negative (0 = uniform), got {alpha!r}")
+        if not eps >= 0:
+            raise ValueError(f"eps must be non-negative, got {eps!r}")
+        self.alpha, self.eps = float(alpha), float(eps)
+        self.tree = SumTree(self.capacity, None if self.single else self.members)
+        self._max_priority = np.ones(self.members)  # Algorithm 1, line 1: p1 = 1, per member
+
+    @property
+    def max_priority(self):
+        """The largest priority seen (a float; ``(M,)`` for ``M`` members): new transitions get it."""
+        return float(self._max_priority[0]) if self.single else self._max_priority
+
+    def add(self, obs, actions, rewards, next_obs, terminated) -> np.ndarray:
+        """Store transitions, each at its member's maximal priority (Algorithm 1, line 5)."""
+        slots = super().add(obs, actions, rewards, next_obs, terminated)
+        p = np.broadcast_to((self._max_priority ** self.alpha)[:, None], (self.members, slots.size))
+        self.tree._set(np.broadcast_to(slots, p.shape), p)
+        return slots
+
+    def sample(self, batch_size: int, beta: float | None = None) -> ReplaySample:
+        """Draw ``batch_size`` transitions per member with ``P(i)`` of eq. (5), and their weights.
+
+        Sampling is stratified: member ``m``'s ``[0, total_m)`` is cut into ``batch_size``
+        equal segments and one prefix-sum value is drawn uniformly in each. The weights
+        are ``w_i = (N * P(i))^(-beta)`` with ``N`` the current size, normalised by their
+        maximum over the member's batch (Algorithm 1, line 9), so the largest weight is 1.
+        """
+        batch_size = self._check_can_sample(batch_size)
+        if beta is None or not beta >= 0:
+            raise ValueError(f"{type(self).__name__}.sample needs beta >= 0, got {beta!r}")
+        total = self.tree._tree[self.members:2 * self.members, None]  # (M, 1): the roots
+        if not _min(total, axis=None) > 0:
+            raise ValueError("every stored priority is 0 (eps = 0 and zero TD errors), so P(i) of eq. (5) "
+                             "is undefined: give the buffer eps > 0")
+        segment = total / batch_size
+        u = self.rng.random(batch_size)[None] if self.single else np.stack([g.random(batch_size) for g in self.rngs])
+        values = np.minimum((np.arange(batch_size) + u) * segment, total)  # in [0, total]
+        indices = self.tree._find(values)
+        probs = self.tree.leaf_values(indices) / total  # P(i), eq. (5)
+        weights = (self._size * probs) ** -beta  # w_i = (N P(i))^-beta
+        weights /= weights.max(axis=1, keepdims=True)  # normalised by each member's batch maximum (line 9)
+        return self._gather(indices, weights.astype(np.float32))
+
+    def update_priorities(self, indices, td_errors) -> None:
+        """Set ``p_i = |delta_i| + eps`` (eq. 6) for each member's sampled ``indices`` (line 11)."""
+        indices = np.asarray(indices, dtype=np.int64)
+        priorities = np.abs(np.asarray(td_errors, dtype=np.float64)) + self.eps  # (6)
+        if self.single:
+            indices, priorities = indices.reshape(1, -1), priorities.reshape(1, -1)
+            if indices.shape != priorities.shape:
+                raise ValueError(f"{indices.size} indices but {priorities.size} td_errors")
+        elif indices.shape != priorities.shape or indices.ndim != 2 or indices.shape[0] != self.members:
+            raise ValueError(f"indices {indices.shape} and td_errors {priorities.shape} must both be "
+                             f"({self.members}, B)")
+        if indices.size == 0:
+            return
+        if _min(indices, axis=None) < 0 or _max(indices, axis=None) >= self._size:
+            raise ValueError(f"indices must be stored slots in [0, {self._size})")
+        p_max = priorities.max(axis=1)
+        if not _max(p_max) < np.inf:  # a NaN or an infinity among the TD errors
+            raise ValueError("td_errors must be finite")
+        np.maximum(self._max_priority, p_max, out=self._max_priority)
+        self.tree._set(indices, priorities ** self.alpha)  # the tree holds p^alpha
+
+    def _single(self) -> "PrioritizedReplayBuffer":
+        return PrioritizedReplayBuffer(self.capacity, self.obs_shape, self.obs_dtype, alpha=self.alpha, eps=self.eps)
+
+    def _member_state(self, m: int) -> dict:
+        return dict(super()._member_state(m), priorities=self.tree._leaves[m].copy(),
+                    max_priority=float(self._max_priority[m]))
+
+    def state_dict(self) -> dict:
+        """As :meth:`ReplayBuffer.state_dict`, with the priorities and each member's max priority."""
+        import torch
+
+        state = super().state_dict()
+        state.update(priorities=torch.as_tensor(self.tree.priorities.copy()),
+                     max_priority=self.max_priority if self.single else torch.as_tensor(self._max_priority.copy()))
+        return state
+
+    def load_state_dict(self, state: dict) -> None:
+        """Restore :meth:`state_dict` (the trees are rebuilt, to the bit, from their leaves)."""
+        super().load_state_dict(state)
+        leaves = np.broadcast_to(np.arange(self.capacity), (self.members, self.capacity))
+        self.tree._set(leaves, np.asarray(state["priorities"], np.float64).reshape(self.members, -1))
+        self._max_priority[:] = np.asarray(state["max_priority"], np.float64).reshape(-1)

@@ -1,0 +1,39 @@
+"""Small argument checks that several modules share (one clear line for each bad input).
+
+Each returns the checked value in the form its callers compute with, or raises
+``ValueError`` / ``TypeError`` naming the argument and what it should be.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+__all__ = ["positive_int", "check_rng", "as_model"]
+
+
+def positive_int(name: str, value) -> int:
+    """``value`` as an ``int`` if it is a whole number >= 1 (not a bool), else a ValueError."""
+    if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or value < 1:
+        raise ValueError(f"{name} must be a positive integer, got {value!r}")
+    return int(value)
+
+
+def check_rng(rng) -> np.random.Generator:
+    """``rng`` if it is a ``numpy.random.Generator``; None gives a fresh one; else a TypeError."""
+    if rng is None:
+        return np.random.default_rng()
+    if not isinstance(rng, np.random.Generator):
+        raise TypeError(f"rng must be a numpy.random.Generator, got {type(rng).__name__}")
+    return rng
+
+
+def as_model(env):
+    """The :class:`portdock.PortModel` behind an env (wrapped or not), or the model itself."""
+    from .world.model import PortModel
+
+    if isinstance(env, PortModel):
+        return env
+    model = getattr(getattr(env, "unwrapped", env), "model", None)
+    if not isinstance(model, PortModel):
+        raise TypeError(f"expected a PortDockingEnv or PortModel, got {type(env).__name__}")
+    return model

@@ -1,0 +1,140 @@
+"""Voyages under wind: sampled episodes of a policy, exact re-plans, and their drawing.
+
+A *voyage* is one sampled episode of a deterministic policy in a windy port: the cells the
+vessel passed and how it ended (``"docked"``, ``"collided"`` or ``"timeout"``). The paper's
+Fig. 5 draws such voyages for a policy trained without wind (it is pushed onto the piers)
+and for one trained in the wind (it keeps clear). A *plan* is the exact answer for one
+wind and expansion depth: the optimal policy by value iteration, its nominal paths from
+the map's starts, and its exact outcome (docking and collision probabilities, steps) in
+that wind without the expansion's penalties, so outcomes compare across depths and rewards.
+
+- :func:`voyages` samples voyages, :func:`collision_share` counts the ones that crashed,
+  :func:`draw_voyages` draws them (a cross where a voyage hit land);
+- :func:`exact_plan` is the one value iteration behind chapter 9's table, its widgets and
+  its animation (and chapter 10's reference route); :func:`draw_chart` draws the chart
+  with its expansion layers and downwind arrows, :func:`draw_plan` a plan on it.
+
+Introduced in chapter 9, *Wind and edge expansion in training*; used by chapter 10.
+"""
+
+from __future__ import annotations
+
+import time
+from typing import NamedTuple
+
+import numpy as np
+
+from . import planning, plotting
+from .env import PortDockingEnv
+from .model import Rewards
+
+__all__ = ["voyages", "collision_share", "draw_voyages", "Plan", "exact_plan", "draw_chart", "draw_plan"]
+
+
+def voyages(policy, env, start, n: int, seed: int = 0) -> list[tuple[list[tuple[int, int]], str]]:
+    """``n`` sampled voyages of a deterministic ``policy`` from ``start``: ``(cells, event)`` each.
+
+    Voyage ``i`` samples the wind with seed ``seed + i`` (:func:`portdock.planning.rollout`),
+    so the same arguments give the same voyages.
+    """
+    if isinstance(n, bool) or not isinstance(n, (int, np.integer)) or n < 1:
+        raise ValueError(f"n must be a positive number of voyages, got {n!r}")
+    trips = []
+    for i in range(int(n)):
+        cells, _, event = planning.rollout(env, policy, start=start, seed=seed + i)
+        trips.append((cells, event))
+    return trips
+
+
+def collision_share(trips) -> float:
+    """The share of ``trips`` (from :func:`voyages`) that ended on land."""
+    if len(trips) == 0:
+        raise ValueError("the collision share of no voyages is undefined")
+    return float(np.mean([event == "collided" for _, event in trips]))
+
+
+def draw_voyages(ax, trips, colour, alpha: float = 0.35, linewidth: float = 1.0):
+    """Draw ``trips`` as thin lines on ``ax`` (a chart drawn by :func:`portdock.plotting.plot_map`).
+
+    Each voyage is a line of ``colour`` through its cells; one that collided ends in a red
+    cross. Returns ``ax``.
+    """
+    for cells, event in trips:
+        pts = np.asarray(cells, dtype=float)
+        ax.plot(pts[:, 1], pts[:, 0], color=colour, alpha=alpha, linewidth=linewidth)
+        if event == "collided":
+            ax.plot(pts[-1, 1], pts[-1, 0], "x", color="crimson", markersize=7, mew=2)
+    return ax
+
+
+class Plan(NamedTuple):
+    """The exact optimum for one wind and expansion depth (:func:`exact_plan`)."""
+
+    level: str
+    """the wind level (``"none"``, ``"low"``, ``"medium"``, ``"high"``, ``"mixed"``)"""
+    direction: str | None
+    """where the wind blows towards, or ``None`` for zones drawn at random"""
+    env: PortDockingEnv
+    """the task the optimum was computed on (wind, expansion layers, rewards)"""
+    policy: np.ndarray
+    """the optimal deterministic policy, one action per state"""
+    paths: list
+    """its nominal path from each of the map's starts"""
+    outcome: planning.PolicyStats
+    """its exact returns, docking and collision probabilities and steps per start, sailing in
+    the same wind without expansion (the dynamics alone decide success and collision)"""
+    seconds: float
+    """wall clock of value iteration, paths and evaluation"""
+
+
+def exact_plan(port_map, level, direction=None, depth: int = 0, rewards: Rewards | None = None,
+               wind_seed: int | None = None, gamma: float = 1.0) -> Plan:
+    """Value iteration for ``port_map`` under wind ``level`` blowing towards ``direction``.
+
+    ``depth`` expansion layers with ``rewards`` (default: the environment's) define the task;
+    ``direction=None`` with a ``wind_seed`` draws the zones at random as the environment does.
+    ``gamma=1`` (default) gives the undiscounted optimum.
+    """
+    t0 = time.perf_counter()
+    wind = dict(wind=level, wind_direction=direction, wind_seed=wind_seed)
+    env = PortDockingEnv(port_map, expansion_depth=depth, rewards=rewards or Rewards(), **wind)
+    policy = planning.value_iteration(env, gamma)[1]
+    paths = [planning.nominal_path(env, policy, s) for s in port_map.starts]
+    outcome = planning.policy_statistics(PortDockingEnv(port_map, **wind), policy)
+    return Plan(level, direction, env, policy, paths, outcome, time.perf_counter() - t0)
+
+
+def draw_chart(ax, env, show_endpoints: bool = True):
+    """The chart of ``env``'s port with its expansion layers (red) and downwind arrows.
+
+    The arrows are of equal length on water, without ``plot_wind``'s zone colours, which
+    would look like expansion layers. Returns ``ax``.
+    """
+    env = env.unwrapped
+    port_map = env.model.port_map
+    plotting.plot_map(port_map, env.model.layers, ax=ax, show_endpoints=show_endpoints)
+    plotting.plot_wind(env.wind, port_map, ax=ax, zones=False)
+    return ax
+
+
+def draw_plan(ax, plan: Plan, reference=None, title: str | None = None):
+    """Draw ``plan`` on ``ax``: :func:`draw_chart` of its task, then its nominal paths.
+
+    ``reference`` (optional) are paths drawn first in yellow (e.g. the windless path); the
+    plan's own paths are green. The title defaults to the wind, the depth and the exact
+    outcome from the worse start. Returns ``ax``.
+    """
+    ax.clear()
+    draw_chart(ax, plan.env)
+    reference = list(reference or [])
+    labels = (["windless path"] + [None] * (len(reference) - 1) if reference else [])
+    labels += ["re-planned path"] + [None] * (len(plan.paths) - 1)
+    colours = ["#ffd43b"] * len(reference) + ["#2f9e44"] * len(plan.paths)
+    plotting.plot_paths(reference + list(plan.paths), labels, ax=ax, colours=colours)
+    if title is None:
+        wind = f"{plan.level} wind" + (f" blowing {plan.direction}" if plan.direction else "")
+        title = (f"{wind}, depth {plan.env.unwrapped.expansion_depth}: "
+                 f"P(dock) {plan.outcome.success.min():.3f},\n"
+                 f"P(collide) {plan.outcome.collision.max():.3f} (re-planned in {plan.seconds:.2f} s)")
+    ax.set_title(title)
+    return ax

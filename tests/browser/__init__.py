@@ -1,0 +1,1 @@
+"""The rendered book in a real browser (``make browser``); see conftest.py."""
