@@ -36,7 +36,8 @@ unit: $(STAMP)
 ## browser: every page of the rendered book in headless Chromium (Debian's package
 ## `chromium`, never a browser of Playwright's own), online and with the network blocked:
 ## no console error, no failed or external request, images shown, formulas typeset, no
-## traceback, prev/next links, animations that step, click-to-enlarge. Screenshots go to
+## traceback, nothing wider than the column, prev/next links, animations that step,
+## click-to-enlarge. Screenshots go to
 ## _build/browser/. It tests the html folder HTML (or PORTDOCK_HTML; default _build/html:
 ## run `make book` first), e.g. `make browser HTML=elsewhere/_build/html`.
 HTML ?= $(if $(PORTDOCK_HTML),$(PORTDOCK_HTML),_build/html)

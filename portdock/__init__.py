@@ -12,7 +12,8 @@ The package behind the book, shaped like it:
   DQN and its family, Population Based Training, the improved learner;
 - :mod:`portdock.route` (chapter 10): grid path, turning points, B-spline, clearance, repair;
 - at the top: :mod:`portdock.plotting`, :mod:`portdock.stats`, :mod:`portdock.voyages`, the
-  command line :mod:`portdock.cli`, :mod:`portdock.experiment`, :mod:`portdock.cache`,
+  command line :mod:`portdock.cli`, :mod:`portdock.experiment` and its results files
+  :mod:`portdock.results`, :mod:`portdock.cache`,
   :mod:`portdock.provenance`, :mod:`portdock.bench`, :mod:`portdock.threads`.
 
 The earlier module names (``portdock.maps``, ``portdock.planning``, ``portdock.dqn``,

@@ -17,7 +17,7 @@ env steps, and a finished unit is written into the results file at once, so an
 interrupted experiment resumes where it stopped and loses at most one checkpoint
 interval. A results file for another task or other settings is refused with one line.
 
-:func:`load_results` reads such a file back for a chapter (with a clear
+:func:`load_results` (from :mod:`portdock.results`) reads such a file back for a chapter (with a clear
 :class:`ResultsError` if it is missing, corrupt or stale) and :func:`summarize` turns it
 into the figures the paper's Fig. 3 claim needs: steps and seconds to near-optimal
 (censored where not reached), median and IQM with bootstrap intervals, and stability.
@@ -36,21 +36,13 @@ from pathlib import Path
 
 import numpy as np
 
-from . import stats
 from .learn import improved
 from .learn.checkpoint import atomic_write_text, task_fingerprint
+from .results import (DEFAULT_OUT, FORMAT, ResultsError, arm_histories, format_summary, load_results,
+                      read_results_file, summarize)
 
 __all__ = ["ExperimentSpec", "run_experiment", "load_results", "summarize", "ResultsError", "main", "DEFAULT_OUT",
-           "return_curve", "units_of"]
-
-#: Where the full experiment writes its results, relative to the checkout.
-DEFAULT_OUT = Path("results") / "paper_experiment.json"
-FORMAT = 1
-
-
-class ResultsError(ValueError):
-    """A results file that cannot be used: missing, unreadable, for another task, or stale."""
-
+           "return_curve", "units_of", "arm_histories", "format_summary", "FORMAT"]
 
 @dataclasses.dataclass(frozen=True)
 class ExperimentSpec:
@@ -159,17 +151,6 @@ def _spec_record(spec: ExperimentSpec, env) -> dict:
             "pbt": {f"pop{p}": dataclasses.asdict(spec.pbt(p)) for p in range(spec.populations)}}
 
 
-def _read(path: Path) -> dict:
-    try:
-        data = json.loads(path.read_text())
-    except (OSError, json.JSONDecodeError) as err:
-        raise ResultsError(f"cannot read the results file {path} ({type(err).__name__}: {err}); "
-                           "run the experiment again or restore the file") from None
-    if not isinstance(data, dict) or data.get("experiment") != "paper" or data.get("format") != FORMAT:
-        raise ResultsError(f"{path} is not a results file of this experiment (format {FORMAT})")
-    return data
-
-
 def run_experiment(spec: ExperimentSpec = ExperimentSpec(), out=DEFAULT_OUT, checkpoint_every: int = 25_000,
                    progress: bool = True, argv=None, fresh: bool = False) -> dict:
     """Run (or resume) the experiment and return the results written to ``out``.
@@ -186,20 +167,7 @@ def run_experiment(spec: ExperimentSpec = ExperimentSpec(), out=DEFAULT_OUT, che
     env = spec.env()
     record = json.loads(json.dumps(_spec_record(spec, env)))  # as the file holds it (tuples as lists)
     prov = provenance(argv)
-    results = None
-    if out.exists() and not fresh:
-        old = _read(out)
-        for key in ("spec", "task", "configs", "pbt"):
-            if old.get(key) != record[key]:
-                raise ResultsError(f"{out} holds results of another {key} ({'task' if key == 'task' else 'settings'}); "
-                                   "pass --fresh to start over, or --out for another file")
-        if old["provenance"]["source_hash"] != prov["source_hash"]:
-            raise ResultsError(f"{out} was computed by other learning code (source hash "
-                               f"{old['provenance']['source_hash']}, now {prov['source_hash']}); pass --fresh to recompute")
-        results = old
-    if results is None:
-        results = {"experiment": "paper", "format": FORMAT, **record, "units": {}, "complete": False,
-                   "provenance": {**prov, "seconds": 0.0, "started": time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime())}}
+    results = _resumed_or_new(out, record, prov, fresh)
     ckpt_dir = out.with_name(out.name + ".ckpt")
     if fresh and ckpt_dir.is_dir():  # checkpoints of the run being replaced
         for stale in ckpt_dir.glob("*.pt"):
@@ -207,20 +175,10 @@ def run_experiment(spec: ExperimentSpec = ExperimentSpec(), out=DEFAULT_OUT, che
     todo = [u for u in units_of(spec) if u[0] not in results["units"]]
     bar = tqdm(total=len(units_of(spec)), initial=len(units_of(spec)) - len(todo), desc="experiment", unit="unit",
                disable=not progress)
-    pm = env.unwrapped.port_map
     for name, arm, seeds in todo:
         bar.set_postfix(unit=name)
-        cfg = spec.config(arm, pm)
         path = ckpt_dir / (name.replace("/", "-") + ".pt")
-        t0 = time.perf_counter()
-        trained = improved.train(env, arm, seeds, config=cfg, pbt=spec.pbt(seeds[0]) if arm == "improved" else None,
-                                 progress=progress, checkpoint_path=path, checkpoint_every=checkpoint_every,
-                                 resume=True)
-        agent = trained.agent.agent if arm == "improved" else trained.agent
-        unit = {"arm": arm, "seeds": agent.seeds, "wall": round(time.perf_counter() - t0, 2),
-                "seconds": round(agent.seconds, 2), "histories": [_compact(h) for h in agent.histories]}
-        if arm == "improved":
-            unit["pbt"] = {k: trained.extra[k] for k in ("lineage", "lr_history", "eval_history")}
+        unit = _run_unit(spec, env, arm, seeds, path, checkpoint_every, progress)
         results["units"][name] = unit
         results["provenance"]["seconds"] = round(results["provenance"]["seconds"] + unit["wall"], 2)
         results["provenance"]["command"] = prov["command"]
@@ -236,77 +194,37 @@ def run_experiment(spec: ExperimentSpec = ExperimentSpec(), out=DEFAULT_OUT, che
     return results
 
 
-def load_results(path=DEFAULT_OUT, check_source: bool = True, task=None) -> dict:
-    """Read a results file; :class:`ResultsError` if missing, corrupt, incomplete, stale or for another task.
-
-    ``check_source`` compares the recorded learning-code hash with the package's;
-    ``task``, an env, must have the recorded task fingerprint.
-    """
-    from .provenance import source_hash
-
-    path = Path(path)
-    if not path.is_file():
-        raise ResultsError(f"no results file at {path}; run `python -m portdock experiment paper` "
-                           "(or benchmarks/paper_experiment.py) to make it")
-    data = _read(path)
-    if not data.get("complete"):
-        raise ResultsError(f"{path} holds an unfinished experiment ({len(data.get('units', {}))} units); "
-                           "run the same command again to finish it")
-    if check_source and data["provenance"]["source_hash"] != source_hash():
-        raise ResultsError(f"{path} was computed by other learning code (source hash "
-                           f"{data['provenance']['source_hash']}, the package's is {source_hash()}); "
-                           "run the experiment again")
-    if task is not None and data["task"]["fingerprint"] != task_fingerprint(task.unwrapped.model):
-        raise ResultsError(f"{path} holds results for another task (map, wind, expansion or rewards)")
-    return data
+def _resumed_or_new(out: Path, record: dict, prov: dict, fresh: bool) -> dict:
+    """The results in ``out`` to resume (refused if for another task, settings or code), or new ones."""
+    if out.exists() and not fresh:
+        old = read_results_file(out)
+        for key in ("spec", "task", "configs", "pbt"):
+            if old.get(key) != record[key]:
+                raise ResultsError(f"{out} holds results of another {key} ({'task' if key == 'task' else 'settings'}); "
+                                   "pass --fresh to start over, or --out for another file")
+        if old["provenance"]["source_hash"] != prov["source_hash"]:
+            raise ResultsError(f"{out} was computed by other learning code (source hash "
+                               f"{old['provenance']['source_hash']}, now {prov['source_hash']}); pass --fresh to recompute")
+        return old
+    return {"experiment": "paper", "format": FORMAT, **record, "units": {}, "complete": False,
+            "provenance": {**prov, "seconds": 0.0, "started": time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime())}}
 
 
-def arm_histories(results: dict) -> dict:
-    """``{arm: [history, ...]}`` over all units of each arm, in the order of :data:`improved.LEARNERS`."""
-    out = {}
-    for unit in results["units"].values():
-        out.setdefault(unit["arm"], []).extend(unit["histories"])
-    return {a: out[a] for a in improved.LEARNERS if a in out}
-
-
-def summarize(results: dict, confidence: float = 0.95) -> dict:
-    """Per arm: runs, reached, steps and seconds to near-optimal, stability (see :mod:`portdock.stats`).
-
-    Seconds are the training wall clock of the stacked unit a run belonged to (all its
-    learners trained together) at the evaluation where the run counted; ``per_learner_s``
-    divides it by the learners in the unit.
-    """
-    out = {}
-    units_by_arm = {}
-    for unit in results["units"].values():
-        units_by_arm.setdefault(unit["arm"], []).append(unit)
-    for arm in [a for a in improved.LEARNERS if a in units_by_arm]:
-        hs, per = [], []
-        for unit in units_by_arm[arm]:
-            hs += unit["histories"]
-            per += [len(unit["histories"])] * len(unit["histories"])
-        steps, reached = stats.steps_to_threshold(hs, "step")
-        secs, _ = stats.steps_to_threshold(hs, "seconds")
-        stab = [stats.stability(h) for h in hs]
-        kept = np.array([s.kept for s in stab])
-        entry = {"label": improved.LEARNERS[arm], "runs": len(hs), "reached": int(reached.sum()),
-                 "steps": steps.tolist(), "seconds": secs.tolist(),
-                 "per_learner_s": (secs / np.array(per)).tolist(),
-                 "median_steps": stats.bootstrap_ci(steps, confidence=confidence),
-                 "iqm_steps": stats.bootstrap_ci(steps, stats.iqm, confidence=confidence),
-                 "median_seconds": stats.bootstrap_ci(secs, confidence=confidence),
-                 "kept": float(np.nanmedian(kept)) if np.isfinite(kept).any() else float("nan"),
-                 "final_spread": float(np.median([s.final_spread for s in stab])),
-                 "final_score": float(np.median([s.final_score for s in stab]))}
-        if arm == "improved":
-            best, median = [], []
-            for unit in units_by_arm[arm]:
-                st, _ = stats.steps_to_threshold(unit["histories"], "step")
-                best.append(float(np.min(st)))
-                median.append(stats.censored_median(st))
-            entry["population_best_steps"], entry["population_median_steps"] = best, median
-        out[arm] = entry
-    return out
+def _run_unit(spec: ExperimentSpec, env, arm: str, seeds: list, path: Path, checkpoint_every: int,
+              progress: bool) -> dict:
+    """Train one unit (checkpointed at ``path``, resumed from it) and return its record for the results file."""
+    pm = env.unwrapped.port_map
+    cfg = spec.config(arm, pm)
+    t0 = time.perf_counter()
+    trained = improved.train(env, arm, seeds, config=cfg, pbt=spec.pbt(seeds[0]) if arm == "improved" else None,
+                             progress=progress, checkpoint_path=path, checkpoint_every=checkpoint_every,
+                             resume=True)
+    agent = trained.agent.agent if arm == "improved" else trained.agent
+    unit = {"arm": arm, "seeds": agent.seeds, "wall": round(time.perf_counter() - t0, 2),
+            "seconds": round(agent.seconds, 2), "histories": [_compact(h) for h in agent.histories]}
+    if arm == "improved":
+        unit["pbt"] = {k: trained.extra[k] for k in ("lineage", "lr_history", "eval_history")}
+    return unit
 
 
 def _parser() -> argparse.ArgumentParser:
@@ -365,20 +283,3 @@ def main(argv=None, prog: str = "python -m portdock experiment") -> int:
     print(f"wrote {out} in {time.perf_counter() - t0:.0f} s")
     print(format_summary(summarize(results)))
     return 0
-
-
-def _fmt_steps(v: float) -> str:
-    return "not reached" if not np.isfinite(v) else f"{v / 1000:.0f} k"
-
-
-def format_summary(summary: dict) -> str:
-    """A table of :func:`summarize`'s figures."""
-    lines = [f"{'arm':18s} {'reached':>8s} {'median steps [95% CI]':>28s} {'IQM steps':>10s} "
-             f"{'median s':>9s} {'kept':>6s} {'spread':>7s}"]
-    for s in summary.values():
-        m, q, sec = s["median_steps"], s["iqm_steps"], s["median_seconds"]
-        ci = f"{_fmt_steps(m.value)} [{_fmt_steps(m.low)}, {_fmt_steps(m.high)}]"
-        lines.append(f"{s['label']:18s} {s['reached']:>3d}/{s['runs']:<4d} {ci:>28s} {_fmt_steps(q.value):>10s} "
-                     f"{(f'{sec.value:.0f}' if np.isfinite(sec.value) else '-'):>9s} {s['kept']:6.2f} "
-                     f"{s['final_spread']:7.3f}")
-    return "\n".join(lines)

@@ -107,75 +107,93 @@ def _finite(text: str) -> float:
 
 def build_parser() -> argparse.ArgumentParser:
     """The argument parser of ``python -m portdock``."""
-    from ..exact.planning import MAX_EXACT_CELLS
-    from ..world.wind import DIRECTIONS, LEVELS
-
     p = _Parser(prog="python -m portdock", description=DESCRIPTION, epilog=EPILOG,
                 formatter_class=argparse.RawDescriptionHelpFormatter)
     sub = p.add_subparsers(dest="command", required=True, parser_class=_Parser)
 
-    def task_args(sp):
-        sp.add_argument("--map", default="bundled",
-                        help="'bundled', 'training' (the small harbour), an image file or an ASCII map file")
-        sp.add_argument("--block", type=_whole(1, 10**6, "pixels per cell"), default=10,
-                        help="pixels per cell for an image map (a larger block gives a smaller grid)")
-        sp.add_argument("--land", choices=["bright", "dark"], default="bright", help="land colour in an image map")
-        sp.add_argument("--start", type=_cell, action="append", help="start cell ROW,COL (repeatable)")
-        sp.add_argument("--goal", type=_cell, help="berth cell ROW,COL")
-        sp.add_argument("--wind", default="medium", choices=[*LEVELS, "mixed"], help="wind level (default medium)")
-        sp.add_argument("--wind-direction", choices=list(DIRECTIONS), help="one direction for every zone")
-        sp.add_argument("--wind-seed", type=_seed, default=0, help="seed of the wind zones")
-        sp.add_argument("--expansion", type=_whole(0, 1000, "an expansion depth"), default=None,
-                        help="expansion depth (default: chosen by the rule)")
-        sp.add_argument("--collision", type=_finite, default=None,
-                        help="reward on hitting land, negative (default -10); deep expansion needs a larger "
-                             "penalty, e.g. -50")
-        sp.add_argument("--max-episode-steps", type=_whole(1, 10**7, "an episode limit in steps"), default=None,
-                        help="episode time limit under which policies are scored (default 400)")
-        sp.add_argument("--seed", type=_seed, default=None, help="training seed (default 0)")
-        sp.add_argument("--steps", type=_positive_int, default=None,
-                        help="a fixed training budget in env steps (default: train until near-optimal on the exact "
-                             "score, at most 60 000 + 100 per water cell)")
-        sp.add_argument("--learner", choices=["improved", "dqn", "ddqn", "ddqn_per"], default=None,
-                        help="the learner, with portdock.improved's settings: 'improved' (the paper's: Double DQN "
-                             "+ PER + the dynamic epsilon of eq. 7 + PBT of 10 members), 'dqn', 'ddqn', 'ddqn_per'; "
-                             "default: Double DQN + PER with --preset's settings")
-        sp.add_argument("--preset", choices=["auto", "small", "large"], default=None,
-                        help="learner settings: 'small' = book_config (the training harbour), 'large' = "
-                             f"large_port_config (the marina); 'auto' (default) picks 'large' above {LARGE_WATER} "
-                             "water cells")
-        sp.add_argument("--max-cells", type=_whole(1, 10**9, "a number of grid cells"), default=MAX_EXACT_CELLS,
-                        help=f"largest grid planned exactly (default {MAX_EXACT_CELLS}: a 400 x 400 grid, about a "
-                             "minute per exact solve); larger grids are refused with the --block that fits")
-        sp.add_argument("--threads", type=_whole(1, 1024, "a number of threads"), default=None,
-                        help="threads for torch (default 1, or PORTDOCK_THREADS / OMP_NUM_THREADS)")
-        sp.add_argument("--no-progress", action="store_true", help="hide the progress bars")
-
     plan = sub.add_parser("plan", help="train, then plan and smooth a route; write a figure and JSON",
                           epilog=EPILOG, formatter_class=argparse.RawDescriptionHelpFormatter)
-    task_args(plan)
-    plan.add_argument("--out", type=Path, help="figure file (PNG, SVG, PDF, ...)")
-    plan.add_argument("--json", type=Path, help="summary file (JSON)")
-    plan.add_argument("--min-clearance", type=_finite, default=0.5, help="route clearance from land, cells (>= 0)")
-    plan.add_argument("--checkpoint-dir", type=Path, default=None,
-                      help="folder for agent.pt and run.json (default: none; an interrupted run is saved to "
-                           "a new folder beside --json, --out or here)")
-    plan.add_argument("--resume", action="store_true", help="continue training from --checkpoint-dir's checkpoint")
-    plan.add_argument("--checkpoint-every", type=_positive_int, default=10_000,
-                      help="env steps between checkpoints (with --checkpoint-dir)")
+    _add_task_args(plan)
+    _add_plan_args(plan)
 
     sub.add_parser("experiment", add_help=False,
                    help="run (or resume) the paper's convergence experiment and write results/paper_experiment.json "
                         "(python -m portdock experiment --help)")
     train = sub.add_parser("train", help="train with checkpoints; resume with --resume",
                            epilog=EPILOG, formatter_class=argparse.RawDescriptionHelpFormatter)
-    task_args(train)
-    train.add_argument("--config", type=Path, help="JSON file of DQNConfig fields")
-    train.add_argument("--checkpoint-dir", type=Path, required=True, help="folder for agent.pt and run.json")
-    train.add_argument("--resume", action="store_true", help="continue from the folder's checkpoint")
-    train.add_argument("--checkpoint-every", type=_positive_int, default=10_000, help="env steps between checkpoints")
-    train.add_argument("--json", type=Path, help="summary file (JSON) of the run")
+    _add_task_args(train)
+    _add_train_args(train)
     return p
+
+
+def _add_task_args(sp) -> None:
+    """The options of ``plan`` and ``train``: the map, its wind and rewards, then the learner."""
+    from ..world.wind import DIRECTIONS, LEVELS
+
+    sp.add_argument("--map", default="bundled",
+                    help="'bundled', 'training' (the small harbour), an image file or an ASCII map file")
+    sp.add_argument("--block", type=_whole(1, 10**6, "pixels per cell"), default=10,
+                    help="pixels per cell for an image map (a larger block gives a smaller grid)")
+    sp.add_argument("--land", choices=["bright", "dark"], default="bright", help="land colour in an image map")
+    sp.add_argument("--start", type=_cell, action="append", help="start cell ROW,COL (repeatable)")
+    sp.add_argument("--goal", type=_cell, help="berth cell ROW,COL")
+    sp.add_argument("--wind", default="medium", choices=[*LEVELS, "mixed"], help="wind level (default medium)")
+    sp.add_argument("--wind-direction", choices=list(DIRECTIONS), help="one direction for every zone")
+    sp.add_argument("--wind-seed", type=_seed, default=0, help="seed of the wind zones")
+    sp.add_argument("--expansion", type=_whole(0, 1000, "an expansion depth"), default=None,
+                    help="expansion depth (default: chosen by the rule)")
+    sp.add_argument("--collision", type=_finite, default=None,
+                    help="reward on hitting land, negative (default -10); deep expansion needs a larger "
+                         "penalty, e.g. -50")
+    sp.add_argument("--max-episode-steps", type=_whole(1, 10**7, "an episode limit in steps"), default=None,
+                    help="episode time limit under which policies are scored (default 400)")
+    _add_learner_args(sp)
+
+
+def _add_learner_args(sp) -> None:
+    """The learner's options shared by ``plan`` and ``train``: seed, budget, settings, limits."""
+    from ..exact.planning import MAX_EXACT_CELLS
+
+    sp.add_argument("--seed", type=_seed, default=None, help="training seed (default 0)")
+    sp.add_argument("--steps", type=_positive_int, default=None,
+                    help="a fixed training budget in env steps (default: train until near-optimal on the exact "
+                         "score, at most 60 000 + 100 per water cell)")
+    sp.add_argument("--learner", choices=["improved", "dqn", "ddqn", "ddqn_per"], default=None,
+                    help="the learner, with portdock.improved's settings: 'improved' (the paper's: Double DQN "
+                         "+ PER + the dynamic epsilon of eq. 7 + PBT of 10 members), 'dqn', 'ddqn', 'ddqn_per'; "
+                         "default: Double DQN + PER with --preset's settings")
+    sp.add_argument("--preset", choices=["auto", "small", "large"], default=None,
+                    help="learner settings: 'small' = book_config (the training harbour), 'large' = "
+                         f"large_port_config (the marina); 'auto' (default) picks 'large' above {LARGE_WATER} "
+                         "water cells")
+    sp.add_argument("--max-cells", type=_whole(1, 10**9, "a number of grid cells"), default=MAX_EXACT_CELLS,
+                    help=f"largest grid planned exactly (default {MAX_EXACT_CELLS}: a 400 x 400 grid, about a "
+                         "minute per exact solve); larger grids are refused with the --block that fits")
+    sp.add_argument("--threads", type=_whole(1, 1024, "a number of threads"), default=None,
+                    help="threads for torch (default 1, or PORTDOCK_THREADS / OMP_NUM_THREADS)")
+    sp.add_argument("--no-progress", action="store_true", help="hide the progress bars")
+
+
+def _add_plan_args(sp) -> None:
+    """The options of ``plan`` only: its outputs, clearance and checkpoints."""
+    sp.add_argument("--out", type=Path, help="figure file (PNG, SVG, PDF, ...)")
+    sp.add_argument("--json", type=Path, help="summary file (JSON)")
+    sp.add_argument("--min-clearance", type=_finite, default=0.5, help="route clearance from land, cells (>= 0)")
+    sp.add_argument("--checkpoint-dir", type=Path, default=None,
+                    help="folder for agent.pt and run.json (default: none; an interrupted run is saved to "
+                         "a new folder beside --json, --out or here)")
+    sp.add_argument("--resume", action="store_true", help="continue training from --checkpoint-dir's checkpoint")
+    sp.add_argument("--checkpoint-every", type=_positive_int, default=10_000,
+                    help="env steps between checkpoints (with --checkpoint-dir)")
+
+
+def _add_train_args(sp) -> None:
+    """The options of ``train`` only: its config, checkpoints and summary."""
+    sp.add_argument("--config", type=Path, help="JSON file of DQNConfig fields")
+    sp.add_argument("--checkpoint-dir", type=Path, required=True, help="folder for agent.pt and run.json")
+    sp.add_argument("--resume", action="store_true", help="continue from the folder's checkpoint")
+    sp.add_argument("--checkpoint-every", type=_positive_int, default=10_000, help="env steps between checkpoints")
+    sp.add_argument("--json", type=Path, help="summary file (JSON) of the run")
 
 
 # -- 1. flags and paths, before anything is read or computed -----------------------------

@@ -132,8 +132,43 @@ def _train(args, task: Task, argv, until: int | None = None):
     Returns ``(agent, interrupted, optimal_success, until)``.
     """
     from ..learn import checkpoint as ckpt
-    from ..learn.dqn import DQN
     from ..exact.evaluation import first_near_optimal
+
+    env, path = task.env, task.checkpoint
+    agent, population, until = _learner(args, task, until)
+    optimal_success = warn_if_the_optimum_does_not_dock(env, agent.scorer, agent.config.max_episode_steps)
+    auto = args.steps is None and task.resume_state is None  # the port's budget: stop once near-optimal
+    if auto:
+        print(f"portdock: training until near-optimal on the exact score (3 evaluations in a row), at most "
+              f"{until:,} env steps (60 000 + 100 per water cell); --steps sets a fixed budget", file=sys.stderr)
+    guard = _StopOnSignal()
+
+    def callback(a) -> bool:
+        if population is not None:
+            population._callback(a)  # PBT's exploit and explore steps
+        return guard(a) or (auto and any(first_near_optimal(h) for h in a.histories))
+
+    with guard:
+        agent.run(until=until, progress=not args.no_progress, checkpoint_path=path,
+                  checkpoint_every=args.checkpoint_every if path is not None else None, callback=callback,
+                  saver=population.save if population is not None else None)
+        interrupted = guard.signal is not None and agent.step < until
+        if interrupted:
+            _save_interrupted(args, agent, population, argv, path, until)
+        elif path is not None:
+            ckpt.atomic_write_text(path.parent / "run.json",
+                                   json.dumps(_run_record(agent, argv, "finished", path, until), indent=2))
+    return agent, interrupted, optimal_success, until
+
+
+def _learner(args, task: Task, until: int | None):
+    """The DQN (or PBT population) to train: loaded from ``--resume``'s checkpoint, or new.
+
+    Removes temporaries left by an interrupted save first. Returns ``(agent, population,
+    until)``: ``population`` is None unless the improved learner trains a new population.
+    """
+    from ..learn import checkpoint as ckpt
+    from ..learn.dqn import DQN
 
     env, cfg, path = task.env, task.config, task.checkpoint
     if path is not None:
@@ -159,47 +194,32 @@ def _train(args, task: Task, argv, until: int | None = None):
         else:
             agent = DQN(env, cfg, seeds=[seed])
         until = cfg.total_steps
-    optimal_success = warn_if_the_optimum_does_not_dock(env, agent.scorer, agent.config.max_episode_steps)
-    auto = args.steps is None and task.resume_state is None  # the port's budget: stop once near-optimal
-    if auto:
-        print(f"portdock: training until near-optimal on the exact score (3 evaluations in a row), at most "
-              f"{until:,} env steps (60 000 + 100 per water cell); --steps sets a fixed budget", file=sys.stderr)
-    guard = _StopOnSignal()
+    return agent, population, until
 
-    def callback(a) -> bool:
-        if population is not None:
-            population._callback(a)  # PBT's exploit and explore steps
-        return guard(a) or (auto and any(first_near_optimal(h) for h in a.histories))
 
-    with guard:
-        agent.run(until=until, progress=not args.no_progress, checkpoint_path=path,
-                  checkpoint_every=args.checkpoint_every if path is not None else None, callback=callback,
-                  saver=population.save if population is not None else None)
-        interrupted = guard.signal is not None and agent.step < until
-        if interrupted:
-            if path is None:  # plan without a checkpoint folder: save the run beside its outputs
-                near = next((p for p in (args.json, getattr(args, "out", None)) if p is not None), None)
-                folder = _free_folder((near.parent if near is not None else Path(".")) / "portdock-run")
-                path = folder / "agent.pt"
-                (population or agent).save(path)
-            record = _run_record(agent, argv, "interrupted", path, until)
-            ckpt.atomic_write_text(path.parent / "run.json", json.dumps(record, indent=2))
-            if args.command == "train" and args.json is not None:
-                ckpt.atomic_write_text(args.json, json.dumps(record, indent=2))
-            print(f"portdock: interrupted at {agent.step} of {until} env steps; saved {path} and "
-                  f"{path.parent / 'run.json'}; resume with: {record['resume']}", file=sys.stderr)
-        elif path is not None:
-            ckpt.atomic_write_text(path.parent / "run.json",
-                                   json.dumps(_run_record(agent, argv, "finished", path, until), indent=2))
-    return agent, interrupted, optimal_success, until
+def _save_interrupted(args, agent, population, argv, path, until: int) -> None:
+    """Save an interrupted run (beside ``plan``'s outputs when it has no checkpoint folder) and say how to resume."""
+    from ..learn import checkpoint as ckpt
+
+    if path is None:  # plan without a checkpoint folder: save the run beside its outputs
+        near = next((p for p in (args.json, getattr(args, "out", None)) if p is not None), None)
+        folder = _free_folder((near.parent if near is not None else Path(".")) / "portdock-run")
+        path = folder / "agent.pt"
+        (population or agent).save(path)
+    record = _run_record(agent, argv, "interrupted", path, until)
+    ckpt.atomic_write_text(path.parent / "run.json", json.dumps(record, indent=2))
+    if args.command == "train" and args.json is not None:
+        ckpt.atomic_write_text(args.json, json.dumps(record, indent=2))
+    print(f"portdock: interrupted at {agent.step} of {until} env steps; saved {path} and "
+          f"{path.parent / 'run.json'}; resume with: {record['resume']}", file=sys.stderr)
 
 
 def plan(args, task: Task, argv) -> int:
+    """The ``plan`` command: train, follow the greedy policy, smooth its path; write JSON and a figure."""
     from ..exact import planning
-    from .. import plotting
     from ..route import routes
     from ..route.grid import grid_path as route_grid_path
-    from ..learn.checkpoint import atomic_write, atomic_write_text
+    from ..learn.checkpoint import atomic_write_text
 
     t0 = time.perf_counter()
     agent, interrupted, optimal_success, _ = _train(args, task, argv)
@@ -241,24 +261,32 @@ def plan(args, task: Task, argv) -> int:
     if args.json:
         atomic_write_text(args.json, json.dumps(summary, indent=2))
     if args.out:
-        import matplotlib
-
-        matplotlib.use("Agg")
-        import matplotlib.pyplot as plt
-
-        fig, ax = plt.subplots(figsize=(8, 6))
-        plotting.plot_map(pm, env.model.layers, ax=ax, title=f"{pm.name}: {args.wind} wind")
-        lines, labels = [grid_path], ["grid path"]
-        if route is not None:
-            lines.append(route.points)
-            labels.append("smoothed route")
-        plotting.plot_paths(lines, labels, ax=ax)
-        atomic_write(args.out, lambda f: fig.savefig(f, format=args.out.suffix[1:].lower(), dpi=110,
-                                                     bbox_inches="tight"))
-        plt.close(fig)
+        _write_route_figure(args.out, env, args.wind, grid_path, route)
     print(f"{'docked' if success else 'did not dock'}: policy return {summary['policy_return']:.2f} "
           f"(optimum {summary['optimal_return']:.2f}), {summary['env_steps']} env steps, {seconds:.1f} s")
     return 0 if success else 1
+
+
+def _write_route_figure(out: Path, env, wind: str, grid_path, route) -> None:
+    """The map with its expansion layers, the grid path and the smoothed route, written atomically to ``out``."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    from .. import plotting
+    from ..learn.checkpoint import atomic_write
+
+    pm = env.port_map
+    fig, ax = plt.subplots(figsize=(8, 6))
+    plotting.plot_map(pm, env.model.layers, ax=ax, title=f"{pm.name}: {wind} wind")
+    lines, labels = [grid_path], ["grid path"]
+    if route is not None:
+        lines.append(route.points)
+        labels.append("smoothed route")
+    plotting.plot_paths(lines, labels, ax=ax)
+    atomic_write(out, lambda f: fig.savefig(f, format=out.suffix[1:].lower(), dpi=110, bbox_inches="tight"))
+    plt.close(fig)
 
 
 def train_command(args, task: Task, argv) -> int:

@@ -185,14 +185,10 @@ def train_q_learning(env, config: QLearningConfig = QLearningConfig(), seed: int
     scorer = Scorer(env) if scorer is None else scorer
     rng = np.random.default_rng(seed)
     n = cfg.n_envs
-    pool = exploring_start_states(model) if cfg.exploring_starts else None  # None: the map's starts
-    venv = BatchedPortEnv(model, n, max_episode_steps=cfg.max_episode_steps, start_states=pool)
-    states = venv.reset(seed=[int(x) for x in rng.integers(2**32, size=n)])
+    venv, states = _batched_envs(model, cfg, rng)
 
     q = np.full((model.n_states, 4), float(cfg.q_init))
-    hist = {k: [] for k in ("charts/episodic_return", "charts/episode_step", "eval/step",
-                            "eval/score", "eval/success", "eval/near_optimal",
-                            "charts/epsilon", "charts/SPS")}
+    hist = {k: [] for k in _HISTORY_KEYS}
     start_time = time.perf_counter()
     step, next_eval = 0, 0
     n_iters = -(-cfg.total_steps // n)
@@ -200,15 +196,7 @@ def train_q_learning(env, config: QLearningConfig = QLearningConfig(), seed: int
 
     def evaluate():
         """Score the greedy policy; True once the run counts as near-optimal (3 in a row)."""
-        result = scorer(greedy_policy(q))
-        hist["eval/step"].append(step)
-        hist["eval/score"].append(result.score)
-        hist["eval/success"].append(result.success)
-        hist["eval/near_optimal"].append(result.near_optimal)
-        hist["charts/epsilon"].append(epsilon(step))
-        hist["charts/SPS"].append(step / max(time.perf_counter() - start_time, 1e-9))
-        bar.set_postfix(score=np.round(result.score, 3).tolist(), refresh=False)
-        return first_near_optimal(hist, CONSECUTIVE) is not None
+        return _evaluate(q, scorer, hist, step, epsilon, start_time, bar)
 
     for _ in range(n_iters):
         if step >= next_eval:
@@ -222,12 +210,8 @@ def train_q_learning(env, config: QLearningConfig = QLearningConfig(), seed: int
         td_update(q, states, actions, rewards, info["final_state"], terminated,
                   alpha(step), cfg.gamma)
 
-        done = terminated | truncated
         step += n
-        if done.any():
-            rows = np.flatnonzero(done)
-            hist["charts/episodic_return"].extend(info["episode_return"][rows].tolist())
-            hist["charts/episode_step"].extend([step] * len(rows))
+        _record_episodes(hist, info, terminated | truncated, step)
         states = states_next
         bar.update(n)
     if hist["eval/step"][-1] != step:  # the final table, unless just evaluated
@@ -235,6 +219,42 @@ def train_q_learning(env, config: QLearningConfig = QLearningConfig(), seed: int
     bar.close()
     history = {k: np.asarray(v) for k, v in hist.items()}
     return q, history
+
+
+# the keys of train_q_learning's history
+_HISTORY_KEYS = ("charts/episodic_return", "charts/episode_step", "eval/step", "eval/score", "eval/success",
+                "eval/near_optimal", "charts/epsilon", "charts/SPS")
+
+
+def _batched_envs(model, cfg: QLearningConfig, rng):
+    """``cfg.n_envs`` copies of ``model`` (exploring starts if asked), reset with seeds drawn from ``rng``."""
+    n = cfg.n_envs
+    pool = exploring_start_states(model) if cfg.exploring_starts else None  # None: the map's starts
+    venv = BatchedPortEnv(model, n, max_episode_steps=cfg.max_episode_steps, start_states=pool)
+    states = venv.reset(seed=[int(x) for x in rng.integers(2**32, size=n)])
+    return venv, states
+
+
+def _evaluate(q, scorer, hist: dict, step: int, epsilon, start_time: float, bar) -> bool:
+    """Score ``q``'s greedy policy into ``hist`` (with ε at ``step`` and the env steps per second since
+    ``start_time``); True once the run counts as near-optimal (3 in a row)."""
+    result = scorer(greedy_policy(q))
+    hist["eval/step"].append(step)
+    hist["eval/score"].append(result.score)
+    hist["eval/success"].append(result.success)
+    hist["eval/near_optimal"].append(result.near_optimal)
+    hist["charts/epsilon"].append(epsilon(step))
+    hist["charts/SPS"].append(step / max(time.perf_counter() - start_time, 1e-9))
+    bar.set_postfix(score=np.round(result.score, 3).tolist(), refresh=False)
+    return first_near_optimal(hist, CONSECUTIVE) is not None
+
+
+def _record_episodes(hist: dict, info: dict, done: np.ndarray, step: int) -> None:
+    """Append the return of every episode that ``done`` marks finished, at global env step ``step``."""
+    if done.any():
+        rows = np.flatnonzero(done)
+        hist["charts/episodic_return"].extend(info["episode_return"][rows].tolist())
+        hist["charts/episode_step"].extend([step] * len(rows))
 
 
 def steps_to_near_optimal(history, consecutive: int = CONSECUTIVE) -> int | None:

@@ -114,13 +114,7 @@ def plan_route(path, land, min_clearance: float = 0.5, cell_size: float | None =
     """
     land, size = land_of(land)
     size = cell_size if cell_size is not None else size
-    if min_clearance < 0:
-        raise ValueError(f"min_clearance must be >= 0 cells, got {min_clearance}")
-    p = as_path(path)
-    if len(p) < 2:
-        raise ValueError("the grid path needs at least two cells")
-    if np.any((p < 0) | (p >= land.shape)) or land[p[:, 0], p[:, 1]].any():
-        raise ValueError("the grid path leaves the grid or runs over land")
+    p = _checked_path(path, land, min_clearance)
     index, pf, turns = LandIndex(land), p.astype(np.float64), turn_indices(p)
     simple = turns[simplify_indices(pf[turns], index, max(min_clearance, 0.5))] if simplify else turns
     ctrl, s, level, repairs = simple, float(smoothing), 0, 0
@@ -130,13 +124,8 @@ def plan_route(path, land, min_clearance: float = 0.5, cell_size: float | None =
         if bad_u is None:
             break
         repairs += 1
-        u = np.r_[0.0, np.cumsum(np.hypot(*np.diff(pf[ctrl], axis=0).T))]
-        j = np.clip(np.searchsorted(u, bad_u, side="right") - 1, 0, len(ctrl) - 2)
-        j = np.unique(np.clip(np.r_[j - 1, j, j + 1], 0, len(ctrl) - 2))  # the spline's reach
-        spans = [(ctrl[a], ctrl[a + 1]) for a in j]
-        extra = [t for t in turns if any(a < t < b for a, b in spans)]
-        level = max(level, 1 if extra else 2)
-        extra = extra or [t for a, b in spans for t in range(a + 1, b)]
+        extra, stretch_level = _stretch_points(ctrl, pf, turns, bad_u)
+        level = max(level, stretch_level)
         if extra:  # (1) the turning points, then the cells, of the offending stretch
             ctrl = np.union1d(ctrl, extra)
         elif s > 0:  # (2) less smoothing
@@ -144,19 +133,60 @@ def plan_route(path, land, min_clearance: float = 0.5, cell_size: float | None =
         elif len(ctrl) < len(p):  # (2) every cell of the path
             ctrl = np.arange(len(p))
         else:  # (3) the path as control polygon, then (4) the polyline
-            cand, c, rejected = _rounded(pf[simple], pf, index, min_clearance, samples_per_cell)
-            repairs, level = repairs + rejected, 3
-            if cand is None:
-                cand, level = polyline_route(pf, samples_per_cell), 4
-                c = _check(cand, index, min_clearance)[1]
-                if c.cells < min_clearance - TOL:
-                    _raise_unreachable(c, p, index, min_clearance, size)
+            cand, c, rejected, level = _last_resorts(simple, p, index, min_clearance, samples_per_cell, size)
+            repairs += rejected
             break
     route = cand[0]
     return route, RouteReport(
         c.cells, None if size is None else c.cells * size, repairs, level, FALLBACKS[level],
         len(turns), len(simple), len(route.control_points), s,
         float(np.max(np.abs(route.curvature))))
+
+
+def _checked_path(path, land: np.ndarray, min_clearance: float) -> np.ndarray:
+    """``path`` as an ``(N, 2)`` int array of water cells; ValueError (one line) if it cannot be planned."""
+    if min_clearance < 0:
+        raise ValueError(f"min_clearance must be >= 0 cells, got {min_clearance}")
+    p = as_path(path)
+    if len(p) < 2:
+        raise ValueError("the grid path needs at least two cells")
+    if np.any((p < 0) | (p >= land.shape)) or land[p[:, 0], p[:, 1]].any():
+        raise ValueError("the grid path leaves the grid or runs over land")
+    return p
+
+
+def _stretch_points(ctrl, pf, turns, bad_u) -> tuple[list, int]:
+    """The path indices to add as control points where the spline came too close (repairs 1 and 2).
+
+    ``bad_u`` are the offending chord-length parameters; the stretch is their control
+    intervals and the neighbours (the spline's reach). Returns the original turning points
+    inside it (level 1) or, when there are none, its grid cells (level 2), with the level.
+    """
+    u = np.r_[0.0, np.cumsum(np.hypot(*np.diff(pf[ctrl], axis=0).T))]
+    j = np.clip(np.searchsorted(u, bad_u, side="right") - 1, 0, len(ctrl) - 2)
+    j = np.unique(np.clip(np.r_[j - 1, j, j + 1], 0, len(ctrl) - 2))  # the spline's reach
+    spans = [(ctrl[a], ctrl[a + 1]) for a in j]
+    extra = [t for t in turns if any(a < t < b for a, b in spans)]
+    if extra:
+        return extra, 1
+    return [t for a, b in spans for t in range(a + 1, b)], 2
+
+
+def _last_resorts(simple, p, index: LandIndex, min_clearance, samples_per_cell, size):
+    """Repairs 3 and 4: the path as control polygon, else the polyline through the cells.
+
+    Returns ``(candidate, clearance, rejected, level)``; :class:`RouteError` when even the
+    polyline misses ``min_clearance``.
+    """
+    pf = p.astype(np.float64)
+    cand, c, rejected = _rounded(pf[simple], pf, index, min_clearance, samples_per_cell)
+    if cand is not None:
+        return cand, c, rejected, 3
+    cand = polyline_route(pf, samples_per_cell)
+    c = _check(cand, index, min_clearance)[1]
+    if c.cells < min_clearance - TOL:
+        _raise_unreachable(c, p, index, min_clearance, size)
+    return cand, c, rejected, 4
 
 
 def _raise_unreachable(c: Clearance, p, index: LandIndex, min_clearance, size):

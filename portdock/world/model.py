@@ -158,42 +158,13 @@ class PortModel:
     # -- the exact tables -----------------------------------------------------------
     def _build_tables(self) -> None:
         """Enumerate every (state, action, drift) outcome with vectorized numpy."""
-        h, w = self.shape
+        w = self.shape[1]
         land, rw = self.port_map.land, self.rewards
         goal = self.port_map.goal
         rr, cc = np.divmod(np.arange(self.n_states), w)
         S, A, K = self.n_states, 4, MAX_DRIFT + 1
-        # 1. the move
-        mr = rr[:, None] + ACTIONS[None, :, 0]
-        mc = cc[:, None] + ACTIONS[None, :, 1]
-        off = (mr < 0) | (mr >= h) | (mc < 0) | (mc >= w)
-        mr = np.where(off, rr[:, None], mr)
-        mc = np.where(off, cc[:, None], mc)
-        hit = land[mr, mc]
-        docked = (mr == goal[0]) & (mc == goal[1]) & ~hit
-        # 2. the drift, one cell at a time, for every k at once
-        pos_r = np.repeat(mr[..., None], K, axis=2)
-        pos_c = np.repeat(mc[..., None], K, axis=2)
-        event = np.where(hit, COLLIDED, np.where(docked, DOCKED, MOVED))
-        event = np.repeat(event[..., None], K, axis=2)
-        wr = self.drift_vec[mr, mc, 0][..., None]
-        wc = self.drift_vec[mr, mc, 1][..., None]
-        ks = np.arange(K)
-        for step in range(1, K):
-            active = (event == MOVED) & (ks >= step)
-            pr, pc = pos_r + wr, pos_c + wc
-            inside = (pr >= 0) & (pr < h) & (pc >= 0) & (pc < w)
-            moving = active & inside
-            pr_c, pc_c = np.clip(pr, 0, h - 1), np.clip(pc, 0, w - 1)
-            crash = moving & land[pr_c, pc_c]
-            event = np.where(crash, COLLIDED, event)
-            go = moving & ~crash
-            pos_r, pos_c = np.where(go, pr, pos_r), np.where(go, pc, pos_c)
-            arrive = go & (pos_r == goal[0]) & (pos_c == goal[1])
-            event = np.where(arrive, DOCKED, event)
-            # a vessel stopped by the edge stays stopped for larger k
-            stopped = active & ~inside
-            ks = np.where(stopped, -1, ks) if stopped.any() else ks
+        mr, mc, hit, docked = _moves(rr, cc, land, goal)  # 1. the move
+        pos_r, pos_c, event = _drifts(mr, mc, hit, docked, self.drift_vec, land, goal, K)  # 2. the drift
         # the starting cell is the outcome of a collision on the move
         pos_r = np.where(hit[..., None], rr[:, None, None], pos_r)
         pos_c = np.where(hit[..., None], cc[:, None, None], pos_c)
@@ -227,3 +198,53 @@ class PortModel:
     def expected_reward(self) -> np.ndarray:
         """``(S, 4)`` expected one-step reward of each state and action."""
         return (self.prob * self.reward).sum(axis=-1)
+
+
+def _moves(rr, cc, land: np.ndarray, goal):
+    """Step 1 of the tables: the cell each action moves to from every state ``(rr, cc)``.
+
+    A move off the grid stays put. Returns ``(mr, mc, hit, docked)``, each ``(S, 4)``:
+    the cell moved to, whether it is land (a collision) and whether it is the berth.
+    """
+    h, w = land.shape
+    mr = rr[:, None] + ACTIONS[None, :, 0]
+    mc = cc[:, None] + ACTIONS[None, :, 1]
+    off = (mr < 0) | (mr >= h) | (mc < 0) | (mc >= w)
+    mr = np.where(off, rr[:, None], mr)
+    mc = np.where(off, cc[:, None], mc)
+    hit = land[mr, mc]
+    docked = (mr == goal[0]) & (mc == goal[1]) & ~hit
+    return mr, mc, hit, docked
+
+
+def _drifts(mr, mc, hit, docked, drift_vec: np.ndarray, land: np.ndarray, goal, K: int):
+    """Step 2 of the tables: the wind's drift of ``k`` cells after the move, for every ``k < K`` at once.
+
+    The vessel drifts one cell at a time along ``drift_vec`` of the cell it moved to; it
+    stops at the grid's edge, collides on land and docks on the berth. Returns
+    ``(pos_r, pos_c, event)``, each ``(S, 4, K)``.
+    """
+    h, w = land.shape
+    pos_r = np.repeat(mr[..., None], K, axis=2)
+    pos_c = np.repeat(mc[..., None], K, axis=2)
+    event = np.where(hit, COLLIDED, np.where(docked, DOCKED, MOVED))
+    event = np.repeat(event[..., None], K, axis=2)
+    wr = drift_vec[mr, mc, 0][..., None]
+    wc = drift_vec[mr, mc, 1][..., None]
+    ks = np.arange(K)
+    for step in range(1, K):
+        active = (event == MOVED) & (ks >= step)
+        pr, pc = pos_r + wr, pos_c + wc
+        inside = (pr >= 0) & (pr < h) & (pc >= 0) & (pc < w)
+        moving = active & inside
+        pr_c, pc_c = np.clip(pr, 0, h - 1), np.clip(pc, 0, w - 1)
+        crash = moving & land[pr_c, pc_c]
+        event = np.where(crash, COLLIDED, event)
+        go = moving & ~crash
+        pos_r, pos_c = np.where(go, pr, pos_r), np.where(go, pc, pos_c)
+        arrive = go & (pos_r == goal[0]) & (pos_c == goal[1])
+        event = np.where(arrive, DOCKED, event)
+        # a vessel stopped by the edge stays stopped for larger k
+        stopped = active & ~inside
+        ks = np.where(stopped, -1, ks) if stopped.any() else ks
+    return pos_r, pos_c, event

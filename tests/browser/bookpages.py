@@ -169,7 +169,8 @@ class PageVisit:
 
 
 #: What the page shows, read once it has settled: images, mathematics, raw TeX, outputs,
-#: warnings the build left on the page, navigation links, widgets, animations.
+#: warnings the build left on the page, code, tables or figures wider than the column
+#: (cut off or scrolled), navigation links, widgets, animations.
 READ_PAGE_JS = r"""
 () => {
   const main = document.querySelector("main") || document.body;
@@ -204,12 +205,22 @@ READ_PAGE_JS = r"""
     .map(o => o.textContent.trim().slice(0, 200));
   const warnings = [...main.querySelectorAll(".system-message, .system-messages")]
     .map(w => w.textContent.trim().replace(/\s+/g, " ").slice(0, 200));
+  const article = document.querySelector(".bd-article") || main;
+  const right = article.getBoundingClientRect().right;
+  const wide = [...main.querySelectorAll("pre, table, figure, img, div.cell_output, "
+                                          + "div.cell_output > div, div.output, "
+                                          + 'div[style*="overflow-x"]')]
+    .filter(el => el.scrollWidth > el.clientWidth + 2
+                  || el.getBoundingClientRect().right > right + 2)
+    .map(el => `${el.tagName.toLowerCase()} ${el.scrollWidth} px in ${el.clientWidth} px: `
+               + (el.innerText || el.getAttribute("src") || "").trim()
+                   .replace(/\s+/g, " ").slice(0, 60));
   const link = sel => { const a = document.querySelector(sel); return a ? a.href : null; };
   const views = main.querySelectorAll(
     'script[type="application/vnd.jupyter.widget-view+json"]');
   const notes = main.querySelectorAll(".pd-widget-note");
   return {
-    title: document.title, images, mathCount: math.length, unrendered, mathErrors,
+    title: document.title, images, mathCount: math.length, unrendered, mathErrors, wide,
     mathjax: Boolean(window.MathJax && window.MathJax.startup), rawTex, tracebacks, warnings,
     prev: link(".prev-next-area a.left-prev"), next: link(".prev-next-area a.right-next"),
     widgetViews: views.length, widgetNotes: notes.length,

@@ -83,6 +83,15 @@ def test_no_traceback_or_build_warning_on_the_page(visits, mode, page):
         + _listing(record.facts["warnings"]))
 
 
+def test_nothing_is_wider_than_the_column(visits, mode, page):
+    """Code, printed output, tables and figures fit the text column: a long code line
+    wraps (book/_static/portdock.css), nothing is cut off or needs a scroll bar."""
+    record = _seen(visits, page)
+    assert not record.facts["wide"], (
+        f"{page} ({mode}): {len(record.facts['wide'])} element(s) wider than the column:"
+        + _listing(record.facts["wide"]))
+
+
 #: Pages Sphinx makes itself, outside the chain of chapters.
 SPHINX_PAGES = {"genindex.html", "search.html", "py-modindex.html"}
 
