@@ -13,16 +13,20 @@ thread unless the environment says otherwise:
 - otherwise an ``OMP_NUM_THREADS`` already set is respected.
 
 :func:`configure` runs when :mod:`portdock` is imported. Libraries read their thread
-variables when they load, so the choice reaches numpy's BLAS only if numpy had not been
-imported before portdock (as under ``python -m portdock``); torch is set directly.
+variables when they load, so where numpy was imported first its OpenBLAS (the one numpy's
+wheels bundle) is told directly as well, as torch is. The count also fixes the rounding:
+OpenBLAS splits a large matrix product differently on two threads than on one, so the
+learners' results are the same to the bit only for the same thread count.
 """
 
 from __future__ import annotations
 
+import ctypes
+import glob
 import os
 import sys
 
-__all__ = ["choose", "configure", "set_threads", "current"]
+__all__ = ["choose", "configure", "set_threads", "current", "blas_threads"]
 
 #: The variables thread pools read when their library loads.
 _VARIABLES = ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS")
@@ -58,7 +62,44 @@ def set_threads(n: int) -> int:
     for name in _VARIABLES:
         os.environ[name] = str(n)
     _set_torch(n)
+    _set_blas(n)
     return n
+
+
+def _openblas():
+    """numpy's bundled OpenBLAS as ``(library, set_name, get_name)``, or None (numpy not loaded, or another BLAS)."""
+    np = sys.modules.get("numpy")
+    if np is None or not getattr(np, "__file__", None):
+        return None
+    libs = glob.glob(os.path.join(os.path.dirname(os.path.dirname(np.__file__)), "numpy.libs", "*openblas*.so*"))
+    for path in libs:
+        try:
+            lib = ctypes.CDLL(path)  # already loaded by numpy: the same library, not a second copy
+        except OSError:
+            continue
+        for prefix in ("scipy_openblas", "openblas"):
+            for suffix in ("64_", "_64_", ""):
+                setter, getter = f"{prefix}_set_num_threads{suffix}", f"{prefix}_get_num_threads{suffix}"
+                if hasattr(lib, setter) and hasattr(lib, getter):
+                    return lib, setter, getter
+    return None
+
+
+def blas_threads() -> int | None:
+    """The thread count of numpy's bundled OpenBLAS, or None where it cannot be read."""
+    found = _openblas()
+    if found is None:
+        return None
+    lib, _, getter = found
+    return int(getattr(lib, getter)())
+
+
+def _set_blas(n: int) -> None:
+    """Set numpy's bundled OpenBLAS to ``n`` threads if numpy is already imported (never import it here)."""
+    found = _openblas()
+    if found is not None:
+        lib, setter, _ = found
+        getattr(lib, setter)(ctypes.c_int(n))
 
 
 def _set_torch(n: int) -> None:
@@ -85,6 +126,7 @@ def configure() -> int:
     for name in _VARIABLES:
         os.environ.setdefault(name, str(n))
     _set_torch(n)
+    _set_blas(n)
     return n
 
 
@@ -93,4 +135,5 @@ def current() -> dict:
     torch = sys.modules.get("torch")
     info = {name: os.environ.get(name) for name in ("PORTDOCK_THREADS", *_VARIABLES)}
     info["torch"] = torch.get_num_threads() if torch is not None and hasattr(torch, "get_num_threads") else None
+    info["blas"] = blas_threads()
     return info

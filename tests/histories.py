@@ -37,6 +37,8 @@ def fingerprint() -> dict:
     """The machine and builds whose arithmetic the histories depend on (no host names or paths)."""
     import torch
 
+    from portdock.threads import blas_threads
+
     cpu = platform.processor() or platform.machine()
     try:
         for line in Path("/proc/cpuinfo").read_text().splitlines():
@@ -52,7 +54,7 @@ def fingerprint() -> dict:
     return {"cpu": cpu, "arch": platform.machine(), "python": platform.python_version(),
             "numpy": np.__version__, "torch": torch.__version__, "torch_cpu_capability": capability,
             "torch_config": hashlib.sha256(torch.__config__.show().encode()).hexdigest()[:16],
-            "torch_threads": torch.get_num_threads()}
+            "torch_threads": torch.get_num_threads(), "blas_threads": blas_threads()}
 
 
 def _plain(history: dict) -> dict:

@@ -12,6 +12,7 @@ from portdock.learn import q_table
 from portdock.networks import StackedAdam, StackedQNetwork
 
 from dqn_cases import clip_grad_norm_per_member, set_constant_q, small_env, strip_timing, TINY
+from torch_reference import torch_q_values
 
 #: a few steps of a small learner, for q_table
 FEW = dict(total_steps=64, n_envs=2, hidden=(8,), learning_starts=0, eval_every=32)
@@ -24,7 +25,7 @@ def env():
 
 def test_q_table_adds_the_state_potential_back(env):
     agent = DQN(env, book_config(potential="chart", **FEW), seeds=(0, 1))
-    net = agent.online.all_q_values().numpy()  # what the network itself says: Q* - Φ(s)
+    net = agent.online.all_q_values()  # what the network itself says: Q* - Φ(s)
     q = q_table(agent, env)
     assert q.shape == (2, env.model.n_states, 4)
     np.testing.assert_allclose(q, net + agent.potential[None, :, None], rtol=0, atol=1e-12)
@@ -34,7 +35,7 @@ def test_q_table_adds_the_state_potential_back(env):
 
 def test_q_table_adds_the_action_value_advice(env):
     agent = DQN(env, book_config(potential="chart_q", **FEW), seeds=(0,))
-    net = agent.online.all_q_values().numpy()
+    net = agent.online.all_q_values()
     np.testing.assert_allclose(q_table(agent)[0], net[0] + agent.advice, rtol=0, atol=1e-6)
     # the greedy policy of the table is the agent's own
     np.testing.assert_array_equal(q_table(agent).argmax(-1), agent.greedy_policies())
@@ -89,7 +90,7 @@ def test_stacked_members_are_independent_and_have_their_own_learning_rate():
     opt = StackedAdam(net.parameters(), lr=[0.0, 1e-2])
     before = [p.detach().clone() for p in net.parameters()]
     states = torch.tensor([[0, 1, 2], [3, 4, 5]])
-    loss = net(states)[1].pow(2).sum()  # a loss of member 1 only
+    loss = torch_q_values(net, states)[1].pow(2).sum()  # a loss of member 1 only
     loss.backward()
     for p in net.parameters():
         assert torch.count_nonzero(p.grad[0]) == 0  # member 0 gets no gradient from member 1

@@ -22,6 +22,7 @@ from portdock.dqn import DQN, book_config
 from portdock.networks import NumpyQNetwork, StackedAdam, StackedQNetwork
 
 from dqn_cases import clip_grad_norm_per_member
+from torch_reference import torch_q_values
 
 #: float32 unit roundoff, 2^-24
 U = np.finfo(np.float32).eps / 2
@@ -129,11 +130,11 @@ def _network(members=3, hidden=(16, 8), n_states=40, dim=7, seed=0):
     return StackedQNetwork(feats, seeds=list(range(members)), hidden=hidden)
 
 
-def test_numpy_forward_is_the_torch_forward():
+def test_numpy_forward_is_the_torch_reference():
     net = _network()
     states = np.random.default_rng(1).integers(0, 40, size=(3, 25))
     with torch.no_grad():
-        want = net(torch.from_numpy(states)).numpy()
+        want = torch_q_values(net, states).numpy()
     got = NumpyQNetwork(net).q_values(states)
     assert_within(got, want, forward_tolerance(net, states), "Q-values")
 
@@ -143,7 +144,7 @@ def test_numpy_backward_is_autograds_gradient():
     rng = np.random.default_rng(2)
     states = rng.integers(0, 40, size=(3, 30))
     grad_q = rng.normal(size=(3, 20, 4)).astype(np.float32)  # only the first 20 rows take part
-    q = net(torch.from_numpy(states))
+    q = torch_q_values(net, states)
     (q[:, :20] * torch.from_numpy(grad_q)).sum().backward()  # d/dq of sum(grad_q * q) is grad_q
     numpy_net = NumpyQNetwork(net)
     grads = [np.full(p.shape, np.nan, dtype=np.float32) for p in net.parameters()]
@@ -192,7 +193,7 @@ def test_dqn_update_is_the_autograd_update():
     # the reference: the same minibatch (same generator state), the loss through autograd
     s = ref.replay.sample(cfg.batch_size, ref.beta())
     actions = torch.from_numpy(s.actions).unsqueeze(-1)
-    q = ref.online(torch.from_numpy(s.obs)).gather(-1, actions).squeeze(-1)
+    q = torch_q_values(ref.online, s.obs).gather(-1, actions).squeeze(-1)
     y = torch.from_numpy(ref.td_targets(s.rewards, s.next_obs, s.terminated))
     loss = (torch.from_numpy(s.weights) * F.huber_loss(q, y, reduction="none", delta=cfg.huber_delta)).mean(1)
     ref.optimizer.zero_grad()
@@ -235,7 +236,7 @@ def test_dqn_update_without_target_network_or_double_matches_too():
             agent.run(until=1_000, progress=False)
         hand.update()
         s = ref.replay.sample(cfg.batch_size, ref.beta())
-        q = ref.online(torch.from_numpy(s.obs)).gather(-1, torch.from_numpy(s.actions).unsqueeze(-1)).squeeze(-1)
+        q = torch_q_values(ref.online, s.obs).gather(-1, torch.from_numpy(s.actions).unsqueeze(-1)).squeeze(-1)
         y = torch.from_numpy(ref.td_targets(s.rewards, s.next_obs, s.terminated))
         loss = (torch.from_numpy(s.weights) * F.huber_loss(q, y, reduction="none")).mean(1)
         ref.optimizer.zero_grad()
@@ -256,7 +257,7 @@ def test_td_targets_from_the_target_network_match_its_table():
         tabulated = agent.td_targets(s.rewards, s.next_obs, s.terminated)
         agent.tabulate_target = False
         evaluated = agent.td_targets(s.rewards, s.next_obs, s.terminated)
-        # the same target network through torch (the table) and numpy: r + gamma Q'(s', a*)
+        # the same target network over all states (the table) and over the minibatch: r + gamma Q'(s', a*)
         bound = cfg_gamma(agent) * np.take_along_axis(
             forward_tolerance(agent.target, s.next_obs),
             (agent.net.q_values(s.next_obs).argmax(-1) if double else

@@ -180,7 +180,17 @@ def test_a_saved_population_continues_exactly(tmp_path):
     assert [strip(h) for h in resumed.agent.histories] == [strip(h) for h in straight.agent.histories]
 
 
-def test_stop_ends_a_population_early():
+def test_stop_ends_a_population_early_right_after_an_evaluation():
     pop = _population()
-    pop.run(until=1_200, progress=False, stop=lambda p: p.agent.step >= 400)
-    assert pop.agent.step == 400
+    asked = []
+
+    def stop(p):
+        asked.append((p.agent.step, p.agent.histories[0]["eval/step"][-1]))
+        return p.agent.step >= 400
+
+    pop.run(until=1_200, progress=False, stop=stop)
+    every = pop.agent.config.eval_every
+    first = -(-400 // every) * every  # the first evaluation at or after step 400
+    assert first < 1_200 and pop.agent.step == first
+    assert all(step == evaluated for step, evaluated in asked)  # asked only with the weights just scored
+    assert [s for s, _ in asked] == list(range(every, first + 1, every))

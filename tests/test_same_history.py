@@ -1,7 +1,13 @@
 """The learners give the same histories as when ``tests/data/histories.json`` was stored.
 
-The fixture was written by ``python tests/histories.py`` before the package's modules
-were moved into subpackages; these tests run the same cases with the package as it is.
+The fixture was first written by ``python tests/histories.py`` before the package's modules
+were moved into subpackages, and the moved package gave the same histories to the bit. It
+was written again once, when the Q-network's two forward passes (torch's for the all-state
+tables, numpy's for the minibatches) became numpy's alone: a change of rounding in the
+last bit of the target tables and scored Q-values, which every DQN case carries forward;
+the tabular cases stayed the same to the bit (and when :func:`portdock.improved.train`
+came to stop right after the evaluation that made a run count, one iteration earlier). These tests run the same cases with the
+package as it is, so a refactoring that changes any result is caught.
 
 - On the machine and builds that wrote it (same :func:`histories.fingerprint`), every
   case must agree **to the bit**: every history entry, Q-table, greedy policy, PBT

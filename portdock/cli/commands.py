@@ -145,13 +145,16 @@ def _train(args, task: Task, argv, until: int | None = None):
 
     def callback(a) -> bool:
         if population is not None:
-            population._callback(a)  # PBT's exploit and explore steps
-        return guard(a) or (auto and any(first_near_optimal(h) for h in a.histories))
+            population.after_iteration(a)  # PBT's exploit and explore steps
+        return guard(a)
+
+    def near_optimal(a) -> bool:  # asked right after each evaluation: the policy that counted is kept
+        return auto and any(first_near_optimal(h) for h in a.histories)
 
     with guard:
         agent.run(until=until, progress=not args.no_progress, checkpoint_path=path,
                   checkpoint_every=args.checkpoint_every if path is not None else None, callback=callback,
-                  saver=population.save if population is not None else None)
+                  saver=population.save if population is not None else None, stop=near_optimal)
         interrupted = guard.signal is not None and agent.step < until
         if interrupted:
             _save_interrupted(args, agent, population, argv, path, until)

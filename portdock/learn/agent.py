@@ -125,6 +125,7 @@ class DQN:
         self._target_params = list(self.target.parameters())  # copies write into these in place
         self._grads = self.optimizer.numpy_grads()
         self._rows = np.arange(M)[:, None]  # (M, 1): learner m's row in every (M, B) array
+        self._all_states = np.broadcast_to(np.arange(model.n_states), (M, model.n_states))  # for the tables
 
     @property
     def buffers(self) -> list:
@@ -184,7 +185,7 @@ class DQN:
         """
         version = tuple(p._version for p in self._target_params)
         if version != self._target_version:
-            self._target_table = self.target.all_q_values().numpy()
+            self._target_table = self.target_net.q_values(self._all_states)
             self._target_version = version
         return self._target_table
 
@@ -261,7 +262,7 @@ class DQN:
 
     def action_values(self) -> np.ndarray:
         """``(M, S, A)`` every learner's action values at every state (the advice included)."""
-        q = self.online.all_q_values().numpy()
+        q = self.net.q_values(self._all_states)
         return q if self.advice is None else q + self.advice
 
     def score_policies(self, policies) -> list:

@@ -259,7 +259,7 @@ def train(env, learner: str = "improved", seeds=(0,), config: DQNConfig | None =
                                  "remove it to start afresh")
         else:
             runner = agent = DQN(env, config, seeds=seeds)
-        agent.run(until=until, progress=progress, callback=lambda a: should_stop(a.histories),
+        agent.run(until=until, progress=progress, stop=lambda a: should_stop(a.histories),
                   checkpoint_path=checkpoint_path, checkpoint_every=checkpoint_every)
     seconds = time.perf_counter() - t0
     best = best_learner(agent.histories)

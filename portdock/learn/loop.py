@@ -79,17 +79,20 @@ def _iterate(agent, callback) -> bool:
 
 
 def run(agent, until: int | None = None, progress: bool = True, stop_when_near_optimal: bool = False,
-        checkpoint_path=None, checkpoint_every: int | None = None, callback=None, saver=None) -> list[dict]:
+        checkpoint_path=None, checkpoint_every: int | None = None, callback=None, saver=None,
+        stop=None) -> list[dict]:
     """Train ``agent`` until ``until`` env steps per learner (default ``total_steps``).
 
     Evaluates every ``eval_every`` steps, and once more when a run ends at or past the
     budget (``total_steps``) between two evaluations, so the last entry of each history
     scores the final weights (a run extended past the budget later keeps that entry);
     with ``stop_when_near_optimal`` stops once every learner counts as near-optimal
-    (:func:`first_near_optimal`). With ``checkpoint_path`` saves a checkpoint every
-    ``checkpoint_every`` steps and at the end (``saver(path)`` writes it where given;
-    default the agent's ``save``). ``callback(agent)`` runs after every iteration; a true
-    return value stops training. A Ctrl-C stops training after the iteration under way,
+    (:func:`first_near_optimal`). ``stop(agent)`` is asked right after every evaluation, and
+    a true answer ends training with the weights just evaluated (so a run stopped once it
+    counts as near-optimal keeps the policy that counted). With ``checkpoint_path`` saves a
+    checkpoint every ``checkpoint_every`` steps and at the end (``saver(path)`` writes it
+    where given; default the agent's ``save``). ``callback(agent)`` runs after every
+    iteration; a true return value stops training there. A Ctrl-C stops training after the iteration under way,
     saves the checkpoint (with ``checkpoint_path``) and raises :class:`KeyboardInterrupt`.
     Returns the histories, one per learner.
     """
@@ -109,7 +112,7 @@ def run(agent, until: int | None = None, progress: bool = True, stop_when_near_o
 
     with deferred_interrupt() as interrupted:
         while agent.step < until:
-            stop = _iterate(agent, callback)
+            stopped = _iterate(agent, callback)
             bar.update(cfg.n_envs)
             if interrupted.is_set():  # Ctrl-C: finish the iteration, save, then stop
                 bar.close()
@@ -117,13 +120,15 @@ def run(agent, until: int | None = None, progress: bool = True, stop_when_near_o
                     saver(checkpoint_path)
                 raise KeyboardInterrupt(f"training interrupted at {agent.step} env steps per learner" +
                                         (f"; checkpoint saved to {checkpoint_path}" if checkpoint_path else ""))
-            if stop:
+            if stopped:
                 break
             if agent.step >= next_eval:
                 agent.evaluate(sps())
                 next_eval += cfg.eval_every
                 bar.set_postfix(score=f"{np.mean([h['eval/score'][-1] for h in agent.histories]):.3f}")
                 if stop_when_near_optimal and all(first_near_optimal(h) for h in agent.histories):
+                    break
+                if stop is not None and stop(agent):
                     break
             if next_ckpt is not None and agent.step >= next_ckpt:
                 saver(checkpoint_path)

@@ -3,7 +3,7 @@
 Every comparison in the book trains several seeds, and Population Based Training trains
 several members. Instead of a Python loop over networks, :class:`StackedQNetwork` holds
 ``M`` independent MLPs as one set of tensors with a leading member axis, and evaluates all
-of them with one batched matrix product per layer (``torch.baddbmm``), as PureJaxRL does
+of them with one batched matrix product per layer (``np.matmul`` over the member axis), as PureJaxRL does
 with ``vmap``. Member ``m`` only ever sees its own weights, its own gradients and its own
 learning rate: :class:`StackedAdam` is Adam with a learning rate per member, and
 :meth:`StackedAdam.clip_grad_norm_` clips each member's gradient on its own.
@@ -13,11 +13,16 @@ The input of a state is a fixed feature vector looked up from a table
 resolve single cells of the grid, and the 5 x 5 window of obstacles and penalties around
 it.
 
-Training computes in numpy on the same memory: :class:`NumpyQNetwork` is the stacked MLP's
-forward pass and its backward pass written out (checked against torch's autograd by the
-tests), and :class:`StackedAdam` steps with torch's fused Adam kernel. At these sizes a
-torch call, with autograd's bookkeeping, costs more than its arithmetic; the update of one
-learner takes a third of the time it took through autograd (``benchmarks/dqn_costs.py``).
+The network is computed in one place: :class:`NumpyQNetwork` is the stacked MLP's forward
+pass and its backward pass written out in numpy, on the same memory as the torch
+parameters, and everything that needs Q-values (acting, the TD targets, the target
+network's table, the greedy policies that are scored) goes through it. The torch modules
+only hold the parameters: they give ``state_dict`` checkpoints, copies into the target
+network and the views :class:`StackedAdam` steps with torch's fused Adam kernel. The tests
+check the numpy pass against the same network written with torch and its autograd
+(``tests/torch_reference.py``). At these sizes a torch call, with autograd's bookkeeping,
+costs more than its arithmetic; the update of one learner takes a third of the time it
+took through autograd (``benchmarks/dqn_costs.py``).
 
 Introduced in chapter 3, *DQN*.
 """
@@ -30,7 +35,6 @@ import warnings
 
 import numpy as np
 import torch
-import torch.nn.functional as F
 from torch import nn
 
 from ..world.env import encode
@@ -69,7 +73,10 @@ def state_features(model: PortModel, kind: str = "fourier", n_frequencies: int =
 
 
 class StackedLinear(nn.Module):
-    """``M`` independent linear layers: ``y[m] = x[m] @ W[m] + b[m]``.
+    """The parameters of ``M`` independent linear layers, ``y[m] = x[m] @ W[m] + b[m]``.
+
+    ``weight`` is ``(M, in_features, out_features)``, ``bias`` ``(M, 1, out_features)``;
+    :meth:`NumpyQNetwork.forward` computes with them.
 
     Initialised like ``torch.nn.Linear`` (uniform in ``+-1/sqrt(in_features)``), each
     member from its own ``torch.Generator`` so member ``m``'s start does not depend on how
@@ -84,16 +91,14 @@ class StackedLinear(nn.Module):
         self.weight = nn.Parameter(torch.stack(w))
         self.bias = nn.Parameter(torch.stack(b))
 
-    def forward(self, x: torch.Tensor) -> torch.Tensor:
-        """``x`` of shape ``(M, B, in_features)`` -> ``(M, B, out_features)``."""
-        return torch.baddbmm(self.bias, x, self.weight)
-
 
 class StackedQNetwork(nn.Module):
-    """``M`` MLP Q-networks over a fixed state-feature table.
+    """The parameters of ``M`` MLP Q-networks over a fixed state-feature table.
 
-    ``forward(states)`` takes integer states ``(M, B)`` and returns Q-values
-    ``(M, B, n_actions)``; member ``m`` evaluates its own row of states.
+    A torch module, so that its weights checkpoint (``state_dict``), copy into a target
+    network and step with :class:`StackedAdam`; its Q-values are computed by
+    :class:`NumpyQNetwork`: :meth:`q_values` of integer states ``(M, B)`` are
+    ``(M, B, n_actions)``, member ``m`` evaluating its own row of states.
     """
 
     def __init__(self, features: np.ndarray, seeds: list[int], hidden=(256, 256), n_actions: int = 4):
@@ -104,19 +109,14 @@ class StackedQNetwork(nn.Module):
         self.layers = nn.ModuleList(StackedLinear(gens, a, b) for a, b in zip(sizes[:-1], sizes[1:]))
         self.members = len(seeds)
 
-    def forward(self, states: torch.Tensor) -> torch.Tensor:
-        """Q-values ``(M, B, n_actions)`` of integer states ``(M, B)``."""
-        x = F.embedding(states, self.features)  # features[states], as one row lookup
-        *hidden, last = self.layers
-        for layer in hidden:  # layer.forward, without nn.Module's call overhead
-            x = torch.relu_(torch.baddbmm(layer.bias, x, layer.weight))
-        return torch.baddbmm(last.bias, x, last.weight)
+    def q_values(self, states: np.ndarray) -> np.ndarray:
+        """Q-values ``(M, B, n_actions)`` of integer states ``(M, B)`` (:meth:`NumpyQNetwork.forward`)."""
+        return NumpyQNetwork(self).q_values(np.asarray(states))
 
-    def all_q_values(self) -> torch.Tensor:
+    def all_q_values(self) -> np.ndarray:
         """Q-values ``(M, S, n_actions)`` of every state, for every member."""
-        states = torch.arange(self.features.shape[0]).expand(self.members, -1)
-        with torch.no_grad():
-            return self(states)
+        n_states = self.features.shape[0]
+        return self.q_values(np.broadcast_to(np.arange(n_states), (self.members, n_states)))
 
 
 class NumpyQNetwork:
@@ -124,12 +124,12 @@ class NumpyQNetwork:
 
     Holds numpy views of the network's weights and biases (``Tensor.numpy()`` copies
     nothing), so it always computes with the network's current parameters, and whatever
-    writes them (Adam, a target copy, a PBT exploit) is seen at once. The training loop
-    of :class:`portdock.dqn.DQN` runs on it: its minibatches are a few hundred rows
-    through layers of 64 to 256 units, where each torch call (and autograd's bookkeeping
-    around it) costs more than its arithmetic. :meth:`forward` is the same computation as
-    :meth:`StackedQNetwork.forward`, :meth:`backward` the chain rule through it written
-    out; tests check both against torch and its autograd.
+    writes them (Adam, a target copy, a PBT exploit) is seen at once. It is the network's
+    only forward pass: :class:`portdock.dqn.DQN` acts, builds its targets and tables and
+    scores its policies with it. Its minibatches are a few hundred rows through layers of
+    64 to 256 units, where each torch call (and autograd's bookkeeping around it) costs
+    more than its arithmetic. :meth:`backward` is the chain rule through :meth:`forward`
+    written out; the tests check both against torch and its autograd.
     """
 
     def __init__(self, net: StackedQNetwork):

@@ -165,7 +165,9 @@ class PBT:
         self.lr_history["lr"].append(lr.tolist())
         return events
 
-    def _callback(self, agent: DQN) -> bool:
+    def after_iteration(self, agent: DQN) -> bool:
+        """Run :meth:`exploit_and_explore` when ``agent`` has just passed a multiple of the PBT
+        interval (in updates); the training loop calls it after every iteration. Returns False."""
         if agent.updates > 0 and agent.updates % self.pbt.interval < agent.config.updates_per_iteration \
                 and agent.updates != self._last:
             self._last = agent.updates
@@ -176,18 +178,19 @@ class PBT:
             checkpoint_every: int | None = None) -> list[dict]:
         """Train the population; returns the members' histories (see :class:`DQN`).
 
-        ``stop(pbt)``, if given, is asked after every iteration and a true answer ends
-        training (say, once the best member counts as near-optimal). With
+        ``stop(pbt)``, if given, is asked right after every evaluation and a true answer
+        ends training with the weights just evaluated (say, once the best member counts as
+        near-optimal). With
         ``checkpoint_path`` the whole population (with its lineage and the generator of
         its exploit/explore steps) is saved every ``checkpoint_every`` env steps, at the
         end and on Ctrl-C; :meth:`load` continues it exactly.
         """
         def callback(agent: DQN) -> bool:
-            self._callback(agent)
-            return stop is not None and bool(stop(self))
+            return self.after_iteration(agent)
 
         return self.agent.run(until=until, progress=progress, callback=callback, checkpoint_path=checkpoint_path,
-                              checkpoint_every=checkpoint_every, saver=self.save)
+                              checkpoint_every=checkpoint_every, saver=self.save,
+                              stop=None if stop is None else (lambda agent: bool(stop(self))))
 
     # -- checkpoints -----------------------------------------------------------------
     def state_dict(self) -> dict:
