@@ -4,7 +4,7 @@ Everything runs on the bundled marina (``portdock.maps.bundled()``, 2 539 water 
 under medium wind. The learners:
 
 - ``q``: tabular Q-learning (:func:`portdock.qlearning.train_q_learning`), 128 episodes
-  side by side, ``alpha = LinearSchedule(0.5, 0.05, 2e6)``, ``epsilon = 0.1``, ``Q0 = 0``;
+  side by side, ``alpha`` from 0.5 to 0.05 over 2e6 env steps, ``epsilon = 0.1``, ``Q0 = 0``;
 - ``dqn``: DQN, ``book_config(double=False, prioritized=False)``;
 - ``ddqn``: Double DQN, ``book_config(prioritized=False)``;
 - ``ddqn_per``: Double DQN with prioritized replay, ``book_config()``;
@@ -55,7 +55,6 @@ from portdock.bench import run_outcome as outcome
 from portdock.dqn import DQN, LARGE_PORT, DQNConfig, book_config, first_near_optimal
 from portdock.evaluation import CONSECUTIVE, Scorer  # CONSECUTIVE: 3 evaluations in a row
 from portdock.qlearning import QLearningConfig, train_q_learning
-from portdock.schedules import ConstantSchedule, LinearSchedule
 
 WIND = "medium"
 
@@ -74,15 +73,14 @@ TARGET_SECONDS, TARGET_STEPS = 60.0, 200_000
 # -- the learners ------------------------------------------------------------------
 def run_q_learning(env, scorer: Scorer, seed: int, budget: int, eval_every: int) -> dict:
     """Tabular Q-learning with the recommended settings, stopped once it counts."""
-    cfg = QLearningConfig(n_envs=128, total_steps=budget, alpha=LinearSchedule(0.5, 0.05, 2e6),
-                          epsilon=ConstantSchedule(0.1), q_init=0.0, eval_every=eval_every,
+    cfg = QLearningConfig(n_envs=128, total_steps=budget, alpha=0.5, alpha_end=0.05, alpha_fraction=2e6 / budget,
+                          epsilon_start=0.1, epsilon_end=0.1, q_init=0.0, eval_every=eval_every,
                           stop_when_near_optimal=True)
     timed = TimedScorer(scorer)  # stop_when_near_optimal stops where the run counts (3 in a row)
     _, h = train_q_learning(env, cfg, seed=seed, progress=False, scorer=timed)
-    steps = h["eval/step"].tolist()
-    updates = [s // cfg.n_envs for s in steps]  # one batched table update per step of the 128 episodes
+    steps, updates = h["eval/step"], h["eval/updates"]  # one batched table update per step of the 128 episodes
     train = [m[0] - m[2] for m in timed.marks]  # wall clock minus the evaluations so far
-    return outcome(steps, updates, h["eval/score"], h["eval/near_optimal"].tolist(), timed.marks, train, steps[-1])
+    return outcome(steps, updates, h["eval/score"], h["eval/near_optimal"], timed.marks, train, steps[-1])
 
 
 def dqn_config(learner: str, budget: int, eval_every: int, overrides: dict) -> DQNConfig:
@@ -193,7 +191,7 @@ def main(argv=None) -> None:
           f"({base.potential}), exploring starts {base.exploring_starts}, train episodes "
           f"{base.train_episode_steps}, epsilon {base.epsilon_start}->{base.epsilon_end} over "
           f"{base.epsilon_fraction:.0%} of the budget")
-    print(f"Q-learn : n_envs 128, alpha LinearSchedule(0.5, 0.05, 2e6), epsilon 0.1, Q0 0, budget {q_budget:,}, "
+    print(f"Q-learn : n_envs 128, alpha 0.5 -> 0.05 over 2e6 steps, epsilon 0.1, Q0 0, budget {q_budget:,}, "
           f"eval every {args.q_eval_every:,}")
     print(f"counts  : near-optimal at {CONSECUTIVE} evaluations in a row; seeds {list(range(n_seeds))}, each alone\n",
           flush=True)

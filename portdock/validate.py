@@ -8,7 +8,7 @@ from __future__ import annotations
 
 import numpy as np
 
-__all__ = ["positive_int", "check_rng", "as_model"]
+__all__ = ["positive_int", "check_rng", "as_model", "check_fields"]
 
 
 def positive_int(name: str, value) -> int:
@@ -37,3 +37,28 @@ def as_model(env):
     if not isinstance(model, PortModel):
         raise TypeError(f"expected a PortDockingEnv or PortModel, got {type(env).__name__}")
     return model
+
+
+def check_fields(config, integers: dict, numbers, optional=(), booleans=()) -> None:
+    """Check a config dataclass's field types, one ``ValueError`` line naming the first bad field.
+
+    ``integers`` maps integer fields to the least value each may take; ``numbers`` names the
+    fields that must be finite numbers; ``booleans`` those that must be True or False; a
+    field in ``optional`` may also be None.
+    """
+    for name in booleans:
+        if not isinstance(getattr(config, name), bool):
+            raise ValueError(f"{name} must be True or False, got {getattr(config, name)!r}")
+    for name, least in integers.items():
+        value = getattr(config, name)
+        if value is None and name in optional:
+            continue
+        if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or value < least:
+            raise ValueError(f"{name} must be an integer >= {least}, got {value!r}")
+    for name in numbers:
+        value = getattr(config, name)
+        if value is None and name in optional:
+            continue
+        if isinstance(value, bool) or not isinstance(value, (int, float, np.floating, np.integer)) \
+                or not np.isfinite(value):
+            raise ValueError(f"{name} must be a finite number, got {value!r}")

@@ -1,4 +1,4 @@
-"""Tabular Q-learning: the update by hand, convergence to Q*, seeds, exploring starts."""
+"""Tabular Q-learning: the update by hand, convergence to Q*, seeds, exploring starts, the config."""
 
 import dataclasses
 
@@ -8,9 +8,10 @@ import pytest
 from conftest import make_env
 from portdock import PortDockingEnv, PortMap, maps, planning
 from portdock.evaluation import Scorer, greedy_policy
+from portdock.learn.loop import HISTORY_KEYS
 from portdock.qlearning import (QLearningConfig, exploring_start_states, td_update,
                                 train_q_learning, steps_to_near_optimal)
-from portdock.schedules import ConstantSchedule
+from portdock.schedules import ConstantSchedule, LinearSchedule
 
 #: 4 x 5, no wind: a wall and a rock between the start and the berth.
 WALLED = """
@@ -21,7 +22,7 @@ S....
 """
 
 #: off-policy, every pair: uniform actions from uniformly drawn starts
-EXPLORE_ALL = dict(epsilon=ConstantSchedule(1.0), exploring_starts=True)
+EXPLORE_ALL = dict(epsilon_start=1.0, epsilon_end=1.0, exploring_starts=True)
 
 
 def _water_states(env):
@@ -133,12 +134,12 @@ def test_windy_generated_port_reaches_near_optimal_in_a_short_run():
     env = PortDockingEnv(port, wind="medium", wind_seed=3)  # expansion chosen from the wind: 3
     scorer = Scorer(env)
     cfg = QLearningConfig(n_envs=64, total_steps=600_000, eval_every=10_048,
-                          epsilon=ConstantSchedule(0.1), stop_when_near_optimal=True)
+                          epsilon_start=0.1, epsilon_end=0.1, stop_when_near_optimal=True)
     q, hist = train_q_learning(env, cfg, seed=0, progress=False, scorer=scorer)
     step = steps_to_near_optimal(hist)
     assert step is not None and step < 600_000
     assert hist["eval/step"][-1] == step  # stopped where the run counts: 3 near-optimal evaluations in a row
-    assert hist["eval/near_optimal"][-3:].all()
+    assert all(hist["eval/near_optimal"][-3:])
     result = scorer(greedy_policy(q))
     assert result.near_optimal
     assert np.all(result.score >= 0.98) and np.all(result.success >= 0.99)
@@ -159,7 +160,7 @@ def test_exploring_start_states_are_water_reaching_the_berth():
 def test_exploring_starts_visit_the_whole_port_the_map_starts_do_not(corridor):
     env = make_env(corridor)
     base = QLearningConfig(n_envs=4, total_steps=400, max_episode_steps=1, q_init=123.0,
-                           epsilon=ConstantSchedule(1.0), eval_every=10**9)
+                           epsilon_start=1.0, epsilon_end=1.0, eval_every=10**9)
     q_starts, _ = train_q_learning(env, base, seed=0, progress=False)
     q_expl, _ = train_q_learning(env, dataclasses.replace(base, exploring_starts=True), seed=0, progress=False)
     updated = lambda q: set(np.flatnonzero((q != 123.0).any(axis=1)).tolist())
@@ -177,29 +178,60 @@ def test_same_seed_gives_the_same_history_and_another_seed_does_not(small_port):
     np.testing.assert_array_equal(qa, qb)
     assert set(ha) == set(hb)
     for key in ha:
-        if key != "charts/SPS":  # wall-clock
+        if key not in ("charts/SPS", "eval/seconds"):  # wall-clock
             np.testing.assert_array_equal(ha[key], hb[key], err_msg=key)
     assert not np.array_equal(qa, qc)
     assert len(ha["charts/episodic_return"]) > 50
 
 
-def test_history_has_cleanrl_keys_and_consistent_shapes(small_port):
+def test_history_is_the_shared_format_with_consistent_shapes(small_port):
     env = PortDockingEnv(small_port, wind="low")
     cfg = QLearningConfig(n_envs=4, total_steps=1_000, eval_every=200, max_episode_steps=30)
     q, h = train_q_learning(env, cfg, seed=0, progress=False)
     assert q.shape == (env.model.n_states, 4)
-    for key in ("charts/episodic_return", "charts/episode_step", "charts/epsilon", "charts/SPS",
-                "eval/step", "eval/score", "eval/success", "eval/near_optimal"):
-        assert isinstance(h[key], np.ndarray), key
+    assert tuple(h) == HISTORY_KEYS  # DQN's format: the same keys, lists of numbers
+    assert all(isinstance(v, list) for v in h.values())
     n_eval = len(h["eval/step"])
-    assert h["eval/step"][0] == 0 and h["eval/step"][-1] == 1_000
-    assert np.all(np.diff(h["eval/step"]) >= 200)
-    assert h["eval/score"].shape == h["eval/success"].shape == (n_eval, 2)
-    assert h["charts/epsilon"].shape == h["charts/SPS"].shape == (n_eval,)
-    assert h["charts/epsilon"][0] == 1.0  # the default schedule: 1 -> 0.05 over half the run
-    assert h["charts/epsilon"][-1] == pytest.approx(0.05)
+    assert h["eval/step"] == [200, 400, 600, 800, 1_000]  # every eval_every env steps, and the end
+    assert h["eval/updates"] == [s // 4 for s in h["eval/step"]]  # one table update per step of the 4 envs
+    assert np.shape(h["eval/score"]) == np.shape(h["eval/success"]) == np.shape(h["eval/q_start"]) == (n_eval, 2)
+    assert len(h["charts/epsilon"]) == len(h["charts/SPS"]) == len(h["losses/td_loss"]) == n_eval
+    # the default schedule: 1 -> 0.05 over half the run, then flat
+    assert h["charts/epsilon"][0] == pytest.approx(1 - 0.95 * 200 / 500) and h["charts/epsilon"][-1] == 0.05
+    assert h["charts/learning_rate"] == [0.5] * n_eval
+    # the table's values at the starts, as the history records them
+    assert h["eval/q_start"][-1] == q[env.model.start_states()].max(axis=1).tolist()
+    assert all(loss > 0 for loss in h["losses/td_loss"])
     assert len(h["charts/episodic_return"]) == len(h["charts/episode_step"]) > 0
-    assert np.all(np.diff(h["charts/episode_step"]) >= 0) and h["charts/episode_step"].max() <= 1_000
+    assert np.all(np.diff(h["charts/episode_step"]) >= 0) and max(h["charts/episode_step"]) <= 1_000
+
+
+def test_schedules_are_named_by_numbers_as_in_the_dqn_config():
+    cfg = QLearningConfig(total_steps=1_000, alpha=0.5, alpha_end=0.1, epsilon_start=0.2, epsilon_end=0.2)
+    assert isinstance(cfg.epsilon_schedule(), ConstantSchedule) and cfg.epsilon_schedule()(500) == 0.2
+    assert isinstance(cfg.alpha_schedule(), LinearSchedule)
+    assert cfg.alpha_schedule()(500) == pytest.approx(0.3) and cfg.alpha_schedule()(2_000) == pytest.approx(0.1)
+    fall = QLearningConfig(total_steps=1_000, epsilon_fraction=0.4).epsilon_schedule()
+    assert fall(0) == 1.0 and fall(200) == pytest.approx(0.525) and fall(400) == fall(900) == pytest.approx(0.05)
+    assert QLearningConfig(epsilon="paper").epsilon_schedule()(0) == pytest.approx(1.0)
+    assert QLearningConfig.from_json(cfg.to_json()) == cfg
+
+
+def test_a_saved_q_learner_continues_exactly(tmp_path, small_port):
+    from portdock.learn.qlearner import QLearner
+
+    env = PortDockingEnv(small_port, wind="high", wind_seed=2)
+    cfg = QLearningConfig(n_envs=3, total_steps=1_500, eval_every=300, max_episode_steps=40, exploring_starts=True)
+    straight = QLearner(env, cfg, seed=4)
+    straight.run(progress=False)
+    first = QLearner(env, cfg, seed=4)
+    first.run(until=600, progress=False, checkpoint_path=tmp_path / "q.pt", checkpoint_every=300)
+    resumed = QLearner.load(tmp_path / "q.pt", env)
+    assert resumed.step == 600
+    resumed.run(progress=False)
+    np.testing.assert_array_equal(resumed.q, straight.q)
+    strip = lambda h: {k: v for k, v in h.items() if k not in ("eval/seconds", "charts/SPS")}
+    assert strip(resumed.histories[0]) == strip(straight.histories[0])
 
 
 def test_progress_bar_can_be_turned_off(capsys, corridor):
@@ -210,11 +242,18 @@ def test_progress_bar_can_be_turned_off(capsys, corridor):
     assert "Q-learning" in capsys.readouterr().err
 
 
-def test_bad_config_is_refused(corridor):
-    with pytest.raises(ValueError, match="0 < alpha <= 1"):
-        train_q_learning(make_env(corridor), QLearningConfig(alpha=0.0), progress=False)
-    with pytest.raises(ValueError, match="n_envs, total_steps and eval_every must be positive"):
-        train_q_learning(make_env(corridor), QLearningConfig(n_envs=0), progress=False)
+def test_bad_config_is_refused_when_made():
+    for changes, message in [({"alpha": 0.0}, r"alpha must be in \(0, 1\], got 0.0"),
+                             ({"n_envs": 0}, "n_envs must be an integer >= 1, got 0"),
+                             ({"eval_every": 2.5}, "eval_every must be an integer >= 1"),
+                             ({"gamma": float("nan")}, "gamma must be a finite number"),
+                             ({"epsilon": "cosine"}, "epsilon must be one of 'linear', 'exponential', 'paper'"),
+                             ({"epsilon": ConstantSchedule(0.1)}, "epsilon names the schedule"),
+                             ({"alpha": ConstantSchedule(0.5)}, "alpha is given by numbers"),
+                             ({"epsilon_end": 0.5, "epsilon_start": 0.2}, "epsilon_end must be in"),
+                             ({"exploring_starts": 1}, "exploring_starts must be True or False")]:
+        with pytest.raises(ValueError, match=message):
+            QLearningConfig(**changes)
 
 
 # -- the discount factor ----------------------------------------------------------------

@@ -6,7 +6,11 @@ was written again once, when the Q-network's two forward passes (torch's for the
 tables, numpy's for the minibatches) became numpy's alone: a change of rounding in the
 last bit of the target tables and scored Q-values, which every DQN case carries forward;
 the tabular cases stayed the same to the bit (and when :func:`portdock.improved.train`
-came to stop right after the evaluation that made a run count, one iteration earlier). These tests run the same cases with the
+came to stop right after the evaluation that made a run count, one iteration earlier).
+Its tabular cases were written again when tabular Q-learning moved into the shared training
+loop: the same tables, and the same history entries to the bit, without the evaluation of
+the untrained table at step 0 and with the entries DQN's histories have besides; every
+DQN case stayed the same to the bit. These tests run the same cases with the
 package as it is, so a refactoring that changes any result is caught.
 
 - On the machine and builds that wrote it (same :func:`histories.fingerprint`), every

@@ -3,7 +3,8 @@
 The book's chapters 2 to 8. Modules are imported on first use, so that
 ``import portdock.learn.config`` (the DQN's hyperparameters) needs no torch:
 
-- :mod:`~portdock.learn.qlearning` (chapter 2), :mod:`~portdock.learn.replay`
+- :mod:`~portdock.learn.qlearning` and :mod:`~portdock.learn.qlearner` (chapter 2),
+  :mod:`~portdock.learn.loop` (the training loop every learner shares), :mod:`~portdock.learn.replay`
   (chapter 5), :mod:`~portdock.learn.networks`, :mod:`~portdock.learn.schedules`
   (chapter 6), :mod:`~portdock.learn.dqn` (chapters 3-5), :mod:`~portdock.learn.pbt`
   (chapter 7), :mod:`~portdock.learn.improved` (chapter 8),

@@ -71,6 +71,9 @@ class DQN:
             object with its ``many(policies)``, or a function of one policy.
     """
 
+    #: the progress bar's label
+    label = "DQN"
+
     def __init__(self, env, config: DQNConfig, seeds=(0,), learning_rates=None, scorer=None):
         self.env = env.unwrapped
         self.config = cfg = config
@@ -79,7 +82,7 @@ class DQN:
             raise ValueError("give at least one seed")
         M, n = len(self.seeds), cfg.n_envs
         self.members = M
-        model = self.env.model
+        self.model = model = self.env.model
         self.scorer = Scorer(self.env, horizon=cfg.max_episode_steps) if scorer is None else scorer
         self.envs = BatchedPortEnv(model, M * n, cfg.train_episode_steps or cfg.max_episode_steps,
                                    start_states=_training_starts(model, cfg))
@@ -218,6 +221,13 @@ class DQN:
             v_next = q_next.max(axis=-1)  # eq. (3): max over the target net (eq. 2: the online net)
         return rewards + np.where(terminated, 0.0, cfg.gamma).astype(np.float32) * v_next  # r + γ (1 - done) v'
 
+    def learn(self) -> None:
+        """``updates_per_iteration`` gradient steps, once ``learning_starts`` env steps are taken."""
+        cfg = self.config
+        if self.step >= cfg.learning_starts:
+            for _ in range(cfg.updates_per_iteration):
+                self.update()
+
     @flush_denormals()  # decaying Adam moments go denormal, and slow
     def update(self) -> None:
         """One gradient step for every learner (Algorithm 1, lines 7-15).
@@ -264,6 +274,17 @@ class DQN:
         """``(M, S, A)`` every learner's action values at every state (the advice included)."""
         q = self.net.q_values(self._all_states)
         return q if self.advice is None else q + self.advice
+
+    def learning_rates(self) -> list[float]:
+        """Each learner's learning rate now."""
+        return [float(lr) for lr in self.optimizer.lr]
+
+    def take_losses(self) -> list[float]:
+        """Each learner's mean weighted Huber loss per update since the last call, and start afresh."""
+        losses = [float(self._loss_sum[m] / max(self._loss_count, 1)) for m in range(self.members)]
+        self._loss_sum[:] = 0.0
+        self._loss_count = 0
+        return losses
 
     def score_policies(self, policies) -> list:
         """The exact :class:`portdock.evaluation.Score` of each policy (``(M, S)``, one per learner).

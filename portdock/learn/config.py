@@ -16,7 +16,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .schedules import ExponentialSchedule, LinearSchedule, PaperEpsilon
+from ..validate import check_fields
+from .schedules import EPSILONS, epsilon_checks, epsilon_schedule
 
 __all__ = ["DQNConfig", "POTENTIALS", "TARGETS", "EPSILONS", "FEATURES"]
 
@@ -34,8 +35,7 @@ TARGETS = {
              {"double": False, "target_network": False}),
 }
 
-#: The ε schedules (:meth:`DQNConfig.epsilon_schedule`) and the state features.
-EPSILONS = ("linear", "exponential", "paper")
+#: The state features (the ε schedules, :data:`EPSILONS`, are shared with tabular Q-learning).
 FEATURES = ("fourier", "local", "coords", "onehot")
 
 #: Integer fields and the least value each may take.
@@ -137,28 +137,16 @@ class DQNConfig:
     def __post_init__(self):
         if isinstance(self.hidden, list):  # accept a list (JSON, a --config file), store a tuple
             object.__setattr__(self, "hidden", tuple(self.hidden))
-        for name, allowed in (("potential", POTENTIALS), ("epsilon", EPSILONS), ("features", FEATURES)):
+        for name, allowed in (("potential", POTENTIALS), ("features", FEATURES)):
             if getattr(self, name) not in allowed:
                 raise ValueError(f"{name} must be one of {', '.join(map(repr, allowed))}, got {getattr(self, name)!r}")
-        for name in ("double", "prioritized", "target_network", "exploring_starts"):
-            if not isinstance(getattr(self, name), bool):
-                raise ValueError(f"{name} must be True or False, got {getattr(self, name)!r}")
-        for name, least in _INTEGERS.items():
-            value = getattr(self, name)
-            if value is None and name == "train_episode_steps":
-                continue
-            if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or value < least:
-                raise ValueError(f"{name} must be an integer >= {least}, got {value!r}")
+        if self.epsilon not in EPSILONS:
+            raise ValueError(epsilon_checks(self.epsilon, 1.0, 0.0, 1.0)[0][1])
+        check_fields(self, _INTEGERS, _NUMBERS, optional=("train_episode_steps", "beta_end"),
+                     booleans=("double", "prioritized", "target_network", "exploring_starts"))
         if not (isinstance(self.hidden, tuple) and all(
                 isinstance(h, (int, np.integer)) and not isinstance(h, bool) and h >= 1 for h in self.hidden)):
             raise ValueError(f"hidden must be a tuple of positive layer widths such as (64, 64), got {self.hidden!r}")
-        for name in _NUMBERS:
-            value = getattr(self, name)
-            if value is None and name == "beta_end":
-                continue
-            if isinstance(value, bool) or not isinstance(value, (int, float, np.floating, np.integer)) \
-                    or not np.isfinite(value):
-                raise ValueError(f"{name} must be a finite number, got {value!r}")
         for holds, message in self._range_checks():
             if not holds:
                 raise ValueError(message)
@@ -168,19 +156,14 @@ class DQNConfig:
         return [
             (0.0 <= self.gamma <= 1.0, f"gamma must be in [0, 1], got {self.gamma}"),
             (self.learning_rate > 0, f"learning_rate must be positive, got {self.learning_rate}"),
-            (0.0 < self.epsilon_start <= 1.0, f"epsilon_start must be in (0, 1], got {self.epsilon_start}"),
-            (0.0 <= self.epsilon_end <= self.epsilon_start,
-             f"epsilon_end must be in [0, epsilon_start] = [0, {self.epsilon_start}], got {self.epsilon_end}"),
-            (0.0 < self.epsilon_fraction <= 1.0, f"epsilon_fraction must be in (0, 1], got {self.epsilon_fraction}"),
+            *epsilon_checks(self.epsilon, self.epsilon_start, self.epsilon_end, self.epsilon_fraction)[1:4],
             (0.0 <= self.start_share < 1.0, f"start_share must be in [0, 1), got {self.start_share}"),
             (self.alpha >= 0 and self.beta >= 0, f"alpha and beta must be >= 0, got {self.alpha}, {self.beta}"),
             (self.beta_end is None or self.beta_end >= 0, f"beta_end must be >= 0 or None, got {self.beta_end}"),
             (self.priority_eps >= 0, f"priority_eps must be >= 0, got {self.priority_eps}"),
             (self.huber_delta > 0, f"huber_delta must be positive, got {self.huber_delta}"),
             (self.max_grad_norm > 0, f"max_grad_norm must be positive, got {self.max_grad_norm}"),
-            (self.epsilon == "linear" or 0 < self.epsilon_end < self.epsilon_start,
-             f"the {self.epsilon} schedule never reaches 0 and must fall: give "
-             f"0 < epsilon_end < epsilon_start, got {self.epsilon_end} and {self.epsilon_start}"),
+            epsilon_checks(self.epsilon, self.epsilon_start, self.epsilon_end, self.epsilon_fraction)[4],
         ]
 
     @property
@@ -197,14 +180,9 @@ class DQNConfig:
         return dataclasses.replace(self, **TARGETS[target][1])
 
     def epsilon_schedule(self):
-        """The ε schedule (a callable of the env step) this config describes."""
-        duration = max(1, int(self.epsilon_fraction * self.total_steps))
-        if self.epsilon == "linear":
-            return LinearSchedule(self.epsilon_start, self.epsilon_end, duration)
-        if self.epsilon == "exponential":
-            decay = (self.epsilon_end / self.epsilon_start) ** (1.0 / duration) if self.epsilon_end > 0 else 0.0
-            return ExponentialSchedule(self.epsilon_start, 0.0, decay)
-        return PaperEpsilon.fitted(duration, eps_min=self.epsilon_end, eps_start=self.epsilon_start)
+        """The ε schedule (a callable of the env step) this config describes (:func:`portdock.schedules.epsilon_schedule`)."""
+        return epsilon_schedule(self.epsilon, self.epsilon_start, self.epsilon_end, self.epsilon_fraction,
+                                self.total_steps)
 
     def to_json(self) -> str:
         """The config as JSON (checkpoints store it)."""

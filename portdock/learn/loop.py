@@ -1,13 +1,21 @@
-"""The training loop of :class:`portdock.dqn.DQN`: evaluations, callbacks, checkpoints, Ctrl-C.
+"""The training loop of every learner: evaluations, callbacks, checkpoints, Ctrl-C.
 
-:func:`run` alternates the agent's :meth:`~portdock.dqn.DQN.collect` (one step of every
-learner's episodes) and :meth:`~portdock.dqn.DQN.update` (its gradient steps), scores
-the greedy policies exactly every ``eval_every`` env steps (:func:`evaluate`, the history
-format in :data:`HISTORY_KEYS`), asks a callback after every iteration (Population Based
-Training hooks in here), saves checkpoints and turns a Ctrl-C into a saved checkpoint
-and a :class:`KeyboardInterrupt` between two iterations, so an interrupt loses no run.
+One loop for tabular Q-learning (:class:`portdock.learn.qlearner.QLearner`) and DQN
+(:class:`portdock.dqn.DQN`). :func:`run` alternates the agent's ``collect()`` (one step of
+every learner's episodes) and ``learn()`` (eq. 1 on that batch, or DQN's gradient steps),
+scores the greedy policies exactly every ``eval_every`` env steps and once more at the end
+of the budget (:func:`evaluate`, into the one history format of :data:`HISTORY_KEYS`),
+asks a callback after every iteration (Population Based Training hooks in here) and a
+stopping rule after every evaluation, saves checkpoints and turns a Ctrl-C into a saved
+checkpoint and a :class:`KeyboardInterrupt` between two iterations, so an interrupt loses
+no run.
 
-Introduced in chapter 3, *DQN*.
+An agent has ``config`` (with ``total_steps``, ``eval_every`` and ``n_envs``), ``members``,
+``step``, ``updates``, ``seconds``, ``histories``, ``model``, ``potential``, ``epsilon``
+(a schedule), ``label`` and the methods ``collect``, ``learn``, ``action_values``,
+``score_policies``, ``learning_rates``, ``take_losses``, ``evaluate`` and ``save``.
+
+Introduced in chapter 2, *Tabular Q-learning*, and used from chapter 3, *DQN*, on.
 """
 
 from __future__ import annotations
@@ -24,8 +32,8 @@ from ..exact.evaluation import first_near_optimal
 
 __all__ = ["HISTORY_KEYS", "new_history", "evaluate", "run", "train_dqn"]
 
-#: The entries of a learner's history: per finished episode (``charts/episodic_return``,
-#: ``charts/episode_step``) and per evaluation (all the others).
+#: The entries of a learner's history, the same for every learner: per finished episode
+#: (``charts/episodic_return``, ``charts/episode_step``) and per evaluation (all the others).
 HISTORY_KEYS = ("charts/episodic_return", "charts/episode_step", "eval/step", "eval/updates", "eval/seconds",
                 "eval/score", "eval/success", "eval/near_optimal", "eval/q_start", "charts/epsilon",
                 "charts/learning_rate", "losses/td_loss", "charts/SPS")
@@ -39,8 +47,9 @@ def new_history() -> dict:
 def evaluate(agent, sps: float) -> None:
     """Score every learner's greedy policy exactly and append to its history."""
     q_all = agent.action_values()
-    starts = agent.env.model.start_states()
+    starts = agent.model.start_states()
     scores = agent.score_policies(q_all.argmax(axis=-1))
+    rates, losses = agent.learning_rates(), agent.take_losses()
     for m, (h, s) in enumerate(zip(agent.histories, scores)):
         h["eval/step"].append(agent.step)
         h["eval/updates"].append(agent.updates)
@@ -51,11 +60,9 @@ def evaluate(agent, sps: float) -> None:
         # the net learns Q* - Φ; adding Φ back puts its estimate on the env's own scale
         h["eval/q_start"].append((q_all[m, starts].max(axis=-1) + agent.potential[starts]).tolist())
         h["charts/epsilon"].append(float(agent.epsilon(agent.step)))
-        h["charts/learning_rate"].append(float(agent.optimizer.lr[m]))
-        h["losses/td_loss"].append(float(agent._loss_sum[m] / max(agent._loss_count, 1)))
+        h["charts/learning_rate"].append(rates[m])
+        h["losses/td_loss"].append(losses[m])
         h["charts/SPS"].append(round(sps, 1))
-    agent._loss_sum[:] = 0.0
-    agent._loss_count = 0
 
 
 def _check_every(checkpoint_every) -> None:
@@ -66,13 +73,10 @@ def _check_every(checkpoint_every) -> None:
 
 
 def _iterate(agent, callback) -> bool:
-    """One iteration: collect, learn (after ``learning_starts``), ask the callback; True: stop."""
-    cfg = agent.config
+    """One iteration: collect, learn, ask the callback; True: stop."""
     tick = time.perf_counter()
     agent.collect()
-    if agent.step >= cfg.learning_starts:
-        for _ in range(cfg.updates_per_iteration):
-            agent.update()
+    agent.learn()
     stop = callback is not None and bool(callback(agent))
     agent.seconds += time.perf_counter() - tick
     return stop
@@ -100,7 +104,7 @@ def run(agent, until: int | None = None, progress: bool = True, stop_when_near_o
     until = cfg.total_steps if until is None else int(until)
     saver = agent.save if saver is None else saver
     _check_every(checkpoint_every)
-    bar = tqdm(total=until, initial=agent.step, disable=not progress, unit="step", desc="DQN")
+    bar = tqdm(total=until, initial=agent.step, disable=not progress, unit="step", desc=agent.label)
     next_eval = (agent.step // cfg.eval_every + 1) * cfg.eval_every
     next_ckpt = None
     if checkpoint_path is not None and checkpoint_every:

@@ -5,9 +5,15 @@
 :func:`train_q_learning` runs ``n_envs`` episodes side by side in a
 :class:`portdock.BatchedPortEnv`; one iteration is an epsilon-greedy action for every
 env, one batched env step and one batched update of the table, each a handful of numpy
-calls on arrays of ``n_envs``. Every ``eval_every`` env steps the greedy policy of the
-table is scored exactly by :class:`portdock.evaluation.Scorer`, from the map's real
-starts on the env's own reward, so the learning curve carries no sampling noise.
+calls on arrays of ``n_envs``. The learner (:class:`portdock.learn.qlearner.QLearner`)
+trains in the same loop as DQN (:func:`portdock.learn.loop.run`): every ``eval_every`` env
+steps the greedy policy of the table is scored exactly by
+:class:`portdock.evaluation.Scorer`, from the map's real starts on the env's own reward,
+so the learning curve carries no sampling noise, into the same history as DQN's
+(:data:`portdock.learn.loop.HISTORY_KEYS`); callbacks, checkpoints and Ctrl-C work the same
+way. Its hyperparameters follow :class:`portdock.dqn.DQNConfig`'s conventions: ε is a named
+schedule with ``epsilon_start``, ``epsilon_end`` and ``epsilon_fraction``, and the fields are
+checked when the config is made.
 
 Two details make the batched update a correct Q-learning update:
 
@@ -35,33 +41,47 @@ Introduced in chapter 2, *Tabular Q-learning*.
 
 from __future__ import annotations
 
-import time
+import dataclasses
+import json
 from dataclasses import dataclass
-from typing import Callable
 
 import numpy as np
-from tqdm.auto import tqdm
 
+from ..exact.evaluation import CONSECUTIVE, first_near_optimal
+from ..validate import check_fields
 from ..world.env import DEFAULT_MAX_EPISODE_STEPS
-from ..exact.evaluation import CONSECUTIVE, Scorer, first_near_optimal, greedy_policy
-from ..validate import as_model
-from .schedules import ConstantSchedule, LinearSchedule
-from ..world.vector import BatchedPortEnv
+from .schedules import ConstantSchedule, LinearSchedule, epsilon_checks, epsilon_schedule
 
 __all__ = ["QLearningConfig", "train_q_learning", "td_update", "epsilon_greedy", "steps_to_near_optimal",
            "exploring_start_states"]
 
+_INTEGERS = {"n_envs": 1, "total_steps": 1, "eval_every": 1, "max_episode_steps": 1}
+_NUMBERS = ("alpha", "alpha_end", "alpha_fraction", "gamma", "epsilon_start", "epsilon_end", "epsilon_fraction",
+            "q_init")
+
 
 @dataclass(frozen=True)
 class QLearningConfig:
-    """Hyperparameters of :func:`train_q_learning`; vary with ``dataclasses.replace``."""
+    """Hyperparameters of :func:`train_q_learning`; vary with ``dataclasses.replace``.
+
+    Checked when made (one line naming the field), with the conventions of
+    :class:`portdock.dqn.DQNConfig`: ε is named (``epsilon``) and shaped by
+    ``epsilon_start``, ``epsilon_end`` and ``epsilon_fraction``, a constant ε is a linear
+    one whose start equals its end, and every field is a number or a name, so a config
+    is stored in a checkpoint as JSON.
+    """
 
     n_envs: int = 32
     """the number of episodes run side by side (one batched update per env step)"""
     total_steps: int = 2_000_000
     """env steps to train for, summed over all envs"""
-    alpha: float | Callable = 0.5
-    """the learning rate of eq. (1): a number, or a schedule of the global env step"""
+    alpha: float = 0.5
+    """the learning rate of eq. (1) (at the start, if ``alpha_end`` is given)"""
+    alpha_end: float | None = None
+    """fall linearly from ``alpha`` to this rate over ``alpha_fraction * total_steps``, then
+    stay there (None: ``alpha`` throughout)"""
+    alpha_fraction: float = 1.0
+    """the share of ``total_steps`` over which the rate falls to ``alpha_end``"""
     gamma: float = 0.99
     """the discount factor. Not the paper's 0.9 (Table II): on the bundled port under
     medium wind the optimal policy for gamma = 0.9 never docks. The berth is 72 and 109
@@ -70,12 +90,15 @@ class QLearningConfig:
     (0.15 and 1.4e-3), so the optimum loiters in open water forever (value
     -0.1 / (1 - 0.9) = -1, score 0.06 and -1.48, success 0). Every gamma <= 0.965 does
     the same; 0.97 docks, and the optimum for 0.99 scores 0.998 and 0.996"""
-    epsilon: Callable | None = None
-    """the exploration rate as a schedule of the global env step (see
-    :mod:`portdock.schedules`); None is ``LinearSchedule(1.0, 0.05,
-    exploration_fraction * total_steps)``"""
-    exploration_fraction: float = 0.5
-    """the fraction of ``total_steps`` over which the default epsilon falls to 0.05"""
+    epsilon: str = "linear"
+    """the ε schedule over global env steps: "linear", "exponential" or "paper" (eq. 7), as
+    in :class:`portdock.dqn.DQNConfig` (:func:`portdock.schedules.epsilon_schedule`)"""
+    epsilon_start: float = 1.0
+    """the exploration rate at step 0"""
+    epsilon_end: float = 0.05
+    """the exploration rate at the end of the fall (equal to ``epsilon_start``: a constant ε)"""
+    epsilon_fraction: float = 0.5
+    """the share of ``total_steps`` over which ε falls"""
     q_init: float = 0.0
     """the initial value of every Q(s, a). Initialising above the true values
     (*optimism*) is a principled exploration aid: an untried action looks better than
@@ -98,20 +121,43 @@ class QLearningConfig:
     """the time limit of a training episode (its end is a truncation, not a terminal)"""
 
     def __post_init__(self):
-        if self.n_envs < 1 or self.total_steps < 1 or self.eval_every < 1:
-            raise ValueError("n_envs, total_steps and eval_every must be positive")
-        if not 0.0 < self.alpha_schedule()(0) <= 1.0 or not 0.0 <= self.gamma <= 1.0:
-            raise ValueError(f"need 0 < alpha <= 1 and 0 <= gamma <= 1, got {self.alpha}, {self.gamma}")
+        for name in ("alpha", "epsilon"):
+            if callable(getattr(self, name)):
+                raise ValueError(f"{name} is given by numbers, not a schedule object: " + (
+                    "alpha (and alpha_end, alpha_fraction for a linear fall)" if name == "alpha" else
+                    "epsilon names the schedule ('linear', 'exponential' or 'paper'); give epsilon_start, "
+                    "epsilon_end and epsilon_fraction (a constant ε: epsilon_start = epsilon_end)"))
+        check_fields(self, _INTEGERS, _NUMBERS, optional=("alpha_end",),
+                     booleans=("exploring_starts", "stop_when_near_optimal"))
+        checks = [(0.0 < self.alpha <= 1.0, f"alpha must be in (0, 1], got {self.alpha}"),
+                  (self.alpha_end is None or 0.0 < self.alpha_end <= 1.0,
+                   f"alpha_end must be in (0, 1] or None, got {self.alpha_end}"),
+                  (self.alpha_fraction > 0, f"alpha_fraction must be positive, got {self.alpha_fraction}"),
+                  (0.0 <= self.gamma <= 1.0, f"gamma must be in [0, 1], got {self.gamma}"),
+                  *epsilon_checks(self.epsilon, self.epsilon_start, self.epsilon_end, self.epsilon_fraction)]
+        for holds, message in checks:
+            if not holds:
+                raise ValueError(message)
 
-    def alpha_schedule(self) -> Callable:
+    def alpha_schedule(self):
         """The learning rate as a schedule of the global env step."""
-        return self.alpha if callable(self.alpha) else ConstantSchedule(self.alpha)
+        if self.alpha_end is None:
+            return ConstantSchedule(self.alpha)
+        return LinearSchedule(self.alpha, self.alpha_end, self.alpha_fraction * self.total_steps)
 
-    def epsilon_schedule(self) -> Callable:
-        """The exploration rate as a schedule of the global env step (``epsilon``, or its default)."""
-        if self.epsilon is not None:
-            return self.epsilon
-        return LinearSchedule(1.0, 0.05, self.exploration_fraction * self.total_steps)
+    def epsilon_schedule(self):
+        """The exploration rate as a schedule of the global env step (:func:`portdock.schedules.epsilon_schedule`)."""
+        return epsilon_schedule(self.epsilon, self.epsilon_start, self.epsilon_end, self.epsilon_fraction,
+                                self.total_steps)
+
+    def to_json(self) -> str:
+        """The config as JSON (checkpoints store it)."""
+        return json.dumps(dataclasses.asdict(self))
+
+    @classmethod
+    def from_json(cls, text: str) -> "QLearningConfig":
+        """Rebuild a config from :meth:`to_json`."""
+        return cls(**json.loads(text))
 
 
 def exploring_start_states(model) -> np.ndarray:
@@ -157,7 +203,7 @@ def epsilon_greedy(q, states, epsilon: float, rng) -> np.ndarray:
 
 
 def train_q_learning(env, config: QLearningConfig = QLearningConfig(), seed: int = 0,
-                     progress: bool = True, *, scorer: Scorer | None = None):
+                     progress: bool = True, *, scorer=None, **run_kwargs):
     """Tabular Q-learning, eq. (1), on ``config.n_envs`` copies of ``env``.
 
     Args:
@@ -165,96 +211,29 @@ def train_q_learning(env, config: QLearningConfig = QLearningConfig(), seed: int
         config: the hyperparameters, :class:`QLearningConfig`.
         seed: seeds ``np.random.default_rng(seed)``, which draws the agent's actions and
             exploring starts and the seeds of the batched envs. The same seed gives the
-            same history (all but ``charts/SPS``, a wall-clock measurement).
+            same history (all but the wall-clock entries ``charts/SPS`` and ``eval/seconds``).
         progress: show a ``tqdm.auto`` progress bar.
         scorer: a :class:`portdock.evaluation.Scorer` of ``env`` to reuse across runs
             (building one runs value iteration); ``None`` builds it.
+        run_kwargs: passed to :func:`portdock.learn.loop.run` (``callback``,
+            ``checkpoint_path``, ``checkpoint_every``, ``stop``).
 
     Returns:
-        ``(Q, history)``: the table ``(S, 4)`` (states ``row * W + col``) and a dict of
-        numpy arrays. Per finished episode: ``charts/episodic_return`` (from wherever
-        the episode started) and ``charts/episode_step`` (the global env step, summed
-        over envs, at which the batch step that ended it finished). Per evaluation: ``eval/step``,
-        ``eval/score`` and ``eval/success`` (``(n_evals, n_starts)``, from the Scorer
-        on the greedy policy), ``eval/near_optimal``, ``charts/epsilon`` and
-        ``charts/SPS`` (env steps per second since the start, evaluations included).
+        ``(Q, history)``: the table ``(S, 4)`` (states ``row * W + col``) and the history
+        of :data:`portdock.learn.loop.HISTORY_KEYS`, the format DQN's histories have.
+        Per finished episode: ``charts/episodic_return`` (from wherever the episode
+        started) and ``charts/episode_step`` (the global env step at which the batch step
+        that ended it finished). Per evaluation (every ``eval_every`` env steps and at the
+        end): ``eval/step``, ``eval/score`` and ``eval/success`` (one entry per start, from
+        the Scorer on the greedy policy), ``eval/near_optimal``, ``eval/q_start`` (the
+        table's value of each start), ``charts/epsilon``, ``charts/learning_rate`` (α),
+        ``losses/td_loss`` and the wall-clock ``eval/seconds`` and ``charts/SPS``.
     """
-    cfg = config
-    alpha, epsilon = cfg.alpha_schedule(), cfg.epsilon_schedule()
-    model = as_model(env)
-    scorer = Scorer(env) if scorer is None else scorer
-    rng = np.random.default_rng(seed)
-    n = cfg.n_envs
-    venv, states = _batched_envs(model, cfg, rng)
+    from .qlearner import QLearner
 
-    q = np.full((model.n_states, 4), float(cfg.q_init))
-    hist = {k: [] for k in _HISTORY_KEYS}
-    start_time = time.perf_counter()
-    step, next_eval = 0, 0
-    n_iters = -(-cfg.total_steps // n)
-    bar = tqdm(total=n_iters * n, disable=not progress, desc="Q-learning", unit="step")
-
-    def evaluate():
-        """Score the greedy policy; True once the run counts as near-optimal (3 in a row)."""
-        return _evaluate(q, scorer, hist, step, epsilon, start_time, bar)
-
-    for _ in range(n_iters):
-        if step >= next_eval:
-            next_eval += cfg.eval_every
-            if evaluate() and cfg.stop_when_near_optimal:
-                break
-        actions = epsilon_greedy(q, states, epsilon(step), rng)
-
-        states_next, rewards, terminated, truncated, info = venv.step(actions)
-        # eq. (1) on the whole batch; info["final_state"] is s' (before any autoreset)
-        td_update(q, states, actions, rewards, info["final_state"], terminated,
-                  alpha(step), cfg.gamma)
-
-        step += n
-        _record_episodes(hist, info, terminated | truncated, step)
-        states = states_next
-        bar.update(n)
-    if hist["eval/step"][-1] != step:  # the final table, unless just evaluated
-        evaluate()
-    bar.close()
-    history = {k: np.asarray(v) for k, v in hist.items()}
-    return q, history
-
-
-# the keys of train_q_learning's history
-_HISTORY_KEYS = ("charts/episodic_return", "charts/episode_step", "eval/step", "eval/score", "eval/success",
-                "eval/near_optimal", "charts/epsilon", "charts/SPS")
-
-
-def _batched_envs(model, cfg: QLearningConfig, rng):
-    """``cfg.n_envs`` copies of ``model`` (exploring starts if asked), reset with seeds drawn from ``rng``."""
-    n = cfg.n_envs
-    pool = exploring_start_states(model) if cfg.exploring_starts else None  # None: the map's starts
-    venv = BatchedPortEnv(model, n, max_episode_steps=cfg.max_episode_steps, start_states=pool)
-    states = venv.reset(seed=[int(x) for x in rng.integers(2**32, size=n)])
-    return venv, states
-
-
-def _evaluate(q, scorer, hist: dict, step: int, epsilon, start_time: float, bar) -> bool:
-    """Score ``q``'s greedy policy into ``hist`` (with ε at ``step`` and the env steps per second since
-    ``start_time``); True once the run counts as near-optimal (3 in a row)."""
-    result = scorer(greedy_policy(q))
-    hist["eval/step"].append(step)
-    hist["eval/score"].append(result.score)
-    hist["eval/success"].append(result.success)
-    hist["eval/near_optimal"].append(result.near_optimal)
-    hist["charts/epsilon"].append(epsilon(step))
-    hist["charts/SPS"].append(step / max(time.perf_counter() - start_time, 1e-9))
-    bar.set_postfix(score=np.round(result.score, 3).tolist(), refresh=False)
-    return first_near_optimal(hist, CONSECUTIVE) is not None
-
-
-def _record_episodes(hist: dict, info: dict, done: np.ndarray, step: int) -> None:
-    """Append the return of every episode that ``done`` marks finished, at global env step ``step``."""
-    if done.any():
-        rows = np.flatnonzero(done)
-        hist["charts/episodic_return"].extend(info["episode_return"][rows].tolist())
-        hist["charts/episode_step"].extend([step] * len(rows))
+    agent = QLearner(env, config, seed=seed, scorer=scorer)
+    agent.run(progress=progress, stop_when_near_optimal=config.stop_when_near_optimal, **run_kwargs)
+    return agent.q, agent.histories[0]
 
 
 def steps_to_near_optimal(history, consecutive: int = CONSECUTIVE) -> int | None:

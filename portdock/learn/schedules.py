@@ -22,7 +22,11 @@ import math
 import numpy as np
 from scipy.special import lambertw
 
-__all__ = ["ConstantSchedule", "LinearSchedule", "ExponentialSchedule", "PaperEpsilon"]
+__all__ = ["ConstantSchedule", "LinearSchedule", "ExponentialSchedule", "PaperEpsilon", "EPSILONS",
+           "epsilon_schedule", "epsilon_checks"]
+
+#: The ε schedules a learner's config can name (its ``epsilon`` field).
+EPSILONS = ("linear", "exponential", "paper")
 
 
 def _steps(t):
@@ -191,3 +195,40 @@ class PaperEpsilon:
             f"PaperEpsilon(delta={self.delta:g}, v={self.v:.6g}, eps_min={self.eps_min:g}, "
             f"eps_max={self.eps_max:g}, scale={self.scale:.6g})"
         )
+
+
+def epsilon_schedule(kind: str, start: float, end: float, fraction: float, total_steps: int):
+    """The ε schedule both learners' configs describe: one convention for tabular Q-learning and DQN.
+
+    ``kind`` is one of :data:`EPSILONS`; ε starts at ``start`` and falls over the first
+    ``fraction`` of ``total_steps``:
+
+    - ``"linear"`` to ``end``, then flat (a constant ε where ``start == end``);
+    - ``"exponential"`` geometrically, passing ``end`` at the end of the fall and
+      decaying on towards 0 (chapter 6);
+    - ``"paper"``: eq. (7) fitted to fall from ``start`` to ``end`` (:meth:`PaperEpsilon.fitted`).
+    """
+    duration = max(1, int(fraction * total_steps))
+    if kind == "linear":
+        return ConstantSchedule(start) if start == end else LinearSchedule(start, end, duration)
+    if kind == "exponential":
+        decay = (end / start) ** (1.0 / duration) if end > 0 else 0.0
+        return ExponentialSchedule(start, 0.0, decay)
+    if kind == "paper":
+        return PaperEpsilon.fitted(duration, eps_min=end, eps_start=start)
+    raise ValueError(f"epsilon must be one of {', '.join(map(repr, EPSILONS))}, got {kind!r}")
+
+
+def epsilon_checks(kind, start, end, fraction) -> list:
+    """``(holds, message)`` for each rule the ε fields of a config must keep (its ``__post_init__`` raises the first broken one)."""
+    return [
+        (kind in EPSILONS, f"epsilon must be one of {', '.join(map(repr, EPSILONS))}, got {kind!r}"
+                           + ("; ε is named, not passed as a schedule: give epsilon_start, epsilon_end and "
+                              "epsilon_fraction (a constant ε: epsilon_start = epsilon_end)" if callable(kind) else "")),
+        (0.0 < start <= 1.0, f"epsilon_start must be in (0, 1], got {start}"),
+        (0.0 <= end <= start, f"epsilon_end must be in [0, epsilon_start] = [0, {start}], got {end}"),
+        (0.0 < fraction <= 1.0, f"epsilon_fraction must be in (0, 1], got {fraction}"),
+        (kind == "linear" or 0 < end < start,
+         f"the {kind} schedule never reaches 0 and must fall: give 0 < epsilon_end < epsilon_start, got "
+         f"{end} and {start}"),
+    ]

@@ -1,0 +1,153 @@
+"""Tabular Q-learning as a learner of the shared training loop (:mod:`portdock.learn.loop`).
+
+:class:`QLearner` holds the table, its batch of ``n_envs`` episodes and its generator, and
+has the methods :func:`portdock.learn.loop.run` drives, the same as :class:`portdock.dqn.DQN`:
+:meth:`collect` steps every episode once with ε-greedy actions, :meth:`learn` applies eq. (1)
+to that batch (:func:`portdock.qlearning.td_update`), :meth:`evaluate` scores the greedy
+policy exactly into the shared history, and :meth:`save` / :meth:`load` checkpoint it so
+that a run continues exactly. It is one learner (``members == 1``); the book runs seeds
+one after another, since a table update is a handful of numpy calls.
+
+Introduced in chapter 2, *Tabular Q-learning*.
+"""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import torch
+
+from ..exact.evaluation import Scorer
+from ..validate import as_model
+from ..world.vector import BatchedPortEnv
+from . import checkpoint as ckpt
+from . import loop
+from .qlearning import QLearningConfig, epsilon_greedy, exploring_start_states, td_update
+
+__all__ = ["QLearner", "QLEARNER_CHECKPOINT_KEYS"]
+
+#: The entries of a :meth:`QLearner.save` checkpoint.
+QLEARNER_CHECKPOINT_KEYS = ("config", "seed", "counters", "seconds", "q", "rng", "envs", "states", "loss",
+                            "histories")
+
+
+class QLearner:
+    """One tabular Q-learner on ``config.n_envs`` copies of ``env`` (see :func:`portdock.qlearning.train_q_learning`).
+
+    Args:
+        env: a :class:`portdock.PortDockingEnv` (wrapped or not) or its ``PortModel``.
+        config: a :class:`portdock.qlearning.QLearningConfig`.
+        seed: seeds the generator of the actions, the exploring starts and the envs' seeds.
+        scorer: scores the greedy policy: default a :class:`portdock.evaluation.Scorer` of ``env``.
+    """
+
+    #: the progress bar's label
+    label = "Q-learning"
+
+    def __init__(self, env, config: QLearningConfig = QLearningConfig(), seed: int = 0, scorer=None):
+        if not isinstance(config, QLearningConfig):
+            raise TypeError(f"config must be a QLearningConfig, got {type(config).__name__}")
+        self.config = cfg = config
+        self.model = model = as_model(env)
+        self.scorer = Scorer(env) if scorer is None else scorer
+        self.seed = int(seed)
+        self.members = 1
+        self.rng = np.random.default_rng(seed)
+        pool = exploring_start_states(model) if cfg.exploring_starts else None  # None: the map's starts
+        self.envs = BatchedPortEnv(model, cfg.n_envs, max_episode_steps=cfg.max_episode_steps, start_states=pool)
+        self.states = self.envs.reset(seed=[int(x) for x in self.rng.integers(2**32, size=cfg.n_envs)])
+        self.q = np.full((model.n_states, 4), float(cfg.q_init))
+        self.alpha, self.epsilon = cfg.alpha_schedule(), cfg.epsilon_schedule()
+        self.potential = np.zeros(model.n_states)  # no shaping: the table is on the env's own scale
+        self.step = 0  # global env steps, summed over the envs
+        self.updates = 0
+        self.seconds = 0.0
+        self._batch = None
+        self._loss_sum, self._loss_count = 0.0, 0
+        self.histories = [loop.new_history()]
+
+    # -- what the loop drives ----------------------------------------------------------
+    def collect(self) -> None:
+        """Step every episode once with ε-greedy actions of the table; keep the batch for :meth:`learn`."""
+        actions = epsilon_greedy(self.q, self.states, self.epsilon(self.step), self.rng)
+        next_states, rewards, terminated, truncated, info = self.envs.step(actions)
+        # info["final_state"] is s' (before any autoreset)
+        self._batch = (self.states, actions, rewards, info["final_state"], terminated, self.step)
+        self.step += self.config.n_envs
+        done = terminated | truncated
+        if done.any():
+            rows = np.flatnonzero(done)
+            h = self.histories[0]
+            h["charts/episodic_return"].extend(info["episode_return"][rows].tolist())
+            h["charts/episode_step"].extend([self.step] * len(rows))
+        self.states = next_states
+
+    def learn(self) -> None:
+        """Eq. (1) on the batch :meth:`collect` just took, with α at the step it was taken."""
+        states, actions, rewards, final, terminated, step = self._batch
+        td = td_update(self.q, states, actions, rewards, final, terminated, self.alpha(step), self.config.gamma)
+        self._loss_sum += 0.5 * float(np.mean(td * td))
+        self._loss_count += 1
+        self.updates += 1
+
+    def action_values(self) -> np.ndarray:
+        """``(1, S, 4)``: the table, as the one learner's action values."""
+        return self.q[None]
+
+    def greedy_policies(self) -> np.ndarray:
+        """``(1, S)``: the greedy action of the table in every state (ties: the lowest)."""
+        return self.q.argmax(axis=-1)[None]
+
+    def score_policies(self, policies) -> list:
+        """The exact :class:`portdock.evaluation.Score` of each policy."""
+        many = getattr(self.scorer, "many", None)
+        return many(policies) if many is not None else [self.scorer(p) for p in policies]
+
+    def learning_rates(self) -> list[float]:
+        """``[α]`` at the current step."""
+        return [float(self.alpha(self.step))]
+
+    def take_losses(self) -> list[float]:
+        """The mean ``½ δ²`` of the TD errors per update since the last call, and start afresh."""
+        mean = self._loss_sum / max(self._loss_count, 1)
+        self._loss_sum, self._loss_count = 0.0, 0
+        return [float(mean)]
+
+    def evaluate(self, sps: float) -> None:
+        """Score the greedy policy exactly and append to the history (:func:`loop.evaluate`)."""
+        loop.evaluate(self, sps)
+
+    def run(self, until: int | None = None, progress: bool = True, **kwargs) -> list[dict]:
+        """Train until ``until`` global env steps; see :func:`portdock.learn.loop.run`."""
+        return loop.run(self, until, progress, **kwargs)
+
+    # -- checkpoints -------------------------------------------------------------------
+    def state_dict(self) -> dict:
+        """Everything :meth:`load` needs to continue training exactly (tensors, numbers, text)."""
+        return {"kind": "portdock.qlearning", "config": self.config.to_json(), "seed": self.seed,
+                "task": ckpt.task_fingerprint(self.model), "counters": torch.tensor([self.step, self.updates]),
+                "seconds": self.seconds, "q": torch.from_numpy(self.q.copy()),
+                "rng": json.dumps(self.rng.bit_generator.state), "envs": self.envs.state_dict(),
+                "states": torch.as_tensor(self.states), "loss": [self._loss_sum, self._loss_count],
+                "histories": json.dumps(self.histories)}
+
+    def save(self, path):
+        """Write a checkpoint atomically: the previous file survives any failure."""
+        return ckpt.save(self.state_dict(), path)
+
+    @classmethod
+    def load(cls, path, env, scorer=None) -> "QLearner":
+        """Rebuild a :class:`QLearner` from :meth:`save`'s file, for the same task ``env``."""
+        state = ckpt.load(path, kind="portdock.qlearning", task=ckpt.task_fingerprint(as_model(env)),
+                          keys=QLEARNER_CHECKPOINT_KEYS)
+        self = cls(env, QLearningConfig.from_json(state["config"]), seed=int(state["seed"]), scorer=scorer)
+        self.step, self.updates = (int(v) for v in state["counters"])
+        self.seconds = float(state["seconds"])
+        self.q[:] = state["q"].numpy()
+        self.rng.bit_generator.state = json.loads(state["rng"])
+        self.envs.load_state_dict(state["envs"])
+        self.states = state["states"].numpy().copy()
+        self._loss_sum, self._loss_count = float(state["loss"][0]), int(state["loss"][1])
+        self.histories = json.loads(state["histories"])
+        return self
