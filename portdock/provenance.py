@@ -30,9 +30,9 @@ from pathlib import Path
 __all__ = ["LEARNING_MODULES", "source_hash", "git_commit", "machine", "provenance", "restamp"]
 
 #: The package modules whose code the :func:`source_hash` covers.
-LEARNING_MODULES = ("learn/dqn", "learn/config", "learn/presets", "learn/shaping", "learn/agent", "learn/loop",
+LEARNING_MODULES = ("learn/dqn", "learn/config", "learn/presets", "learn/shaping", "learn/starts", "learn/agent", "learn/loop",
                     "learn/state", "learn/pbt", "learn/improved", "learn/schedules", "learn/networks",
-                    "learn/replay", "learn/sumtree", "learn/stacked_replay", "world/vector", "world/env", "exact/evaluation")
+                    "learn/optimizer", "learn/replay", "learn/prioritized", "learn/sumtree", "learn/stacked_replay", "world/vector", "world/env", "exact/evaluation")
 
 _PACKAGE = Path(__file__).resolve().parent
 

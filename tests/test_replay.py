@@ -101,7 +101,7 @@ def test_find_matches_searchsorted_on_cumsum(capacity, top_nodes):
     values = np.concatenate([rng.random(5000) * cumsum[-1], [0.0], boundaries])
     expected = np.searchsorted(cumsum, values, side="right")
     np.testing.assert_array_equal(tree.find(values), expected)
-    np.testing.assert_array_equal(tree._careful_find(values), expected)  # the textbook walk
+    np.testing.assert_array_equal(tree.careful_find(values), expected)  # the textbook walk
     assert np.all(leaves[tree.find(values)] > 0)
     # value == total is past every bound: it goes to the last positive leaf
     assert tree.find([cumsum[-1]])[0] == np.flatnonzero(leaves)[-1]

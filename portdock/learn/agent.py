@@ -36,25 +36,13 @@ from ..exact.evaluation import Scorer
 from ..world.vector import BatchedPortEnv
 from . import loop, state
 from .config import DQNConfig
-from .networks import NumpyQNetwork, StackedAdam, StackedQNetwork, flush_denormals, state_features
+from .networks import NumpyQNetwork, StackedQNetwork, state_features
+from .optimizer import StackedAdam, flush_denormals
 from .replay import PrioritizedReplayBuffer, ReplayBuffer
 from .shaping import shaping_terms
+from .starts import training_starts
 
 __all__ = ["DQN"]
-
-
-def _training_starts(model, cfg: DQNConfig):
-    """The start states of training episodes: None (the map's), or a list to draw uniformly from."""
-    if not cfg.exploring_starts:
-        return None
-    starts = model.water_states()
-    if cfg.start_share > 0:
-        # the map's starts repeated so that a uniform draw from the list picks one of them
-        # with probability start_share
-        own = model.start_states()
-        copies = int(round(cfg.start_share / (1 - cfg.start_share) * len(starts) / len(own)))
-        starts = np.concatenate([starts, np.repeat(own, max(1, copies))])
-    return starts
 
 
 class DQN:
@@ -85,7 +73,7 @@ class DQN:
         self.model = model = self.env.model
         self.scorer = Scorer(self.env, horizon=cfg.max_episode_steps) if scorer is None else scorer
         self.envs = BatchedPortEnv(model, M * n, cfg.train_episode_steps or cfg.max_episode_steps,
-                                   start_states=_training_starts(model, cfg))
+                                   start_states=training_starts(model, cfg.exploring_starts, cfg.start_share))
         env_seeds = [int(np.random.SeedSequence([s, 0, i]).generate_state(1)[0]) for s in self.seeds for i in range(n)]
         self.states = self.envs.reset(seed=env_seeds).reshape(M, n)
         self.rngs = [np.random.default_rng([s, 1]) for s in self.seeds]

@@ -23,7 +23,8 @@ from ..validate import as_model
 from ..world.vector import BatchedPortEnv
 from . import checkpoint as ckpt
 from . import loop
-from .qlearning import QLearningConfig, epsilon_greedy, exploring_start_states, td_update
+from .qlearning import QLearningConfig, epsilon_greedy, td_update
+from .starts import training_starts
 
 __all__ = ["QLearner", "QLEARNER_CHECKPOINT_KEYS"]
 
@@ -54,8 +55,8 @@ class QLearner:
         self.seed = int(seed)
         self.members = 1
         self.rng = np.random.default_rng(seed)
-        pool = exploring_start_states(model) if cfg.exploring_starts else None  # None: the map's starts
-        self.envs = BatchedPortEnv(model, cfg.n_envs, max_episode_steps=cfg.max_episode_steps, start_states=pool)
+        self.envs = BatchedPortEnv(model, cfg.n_envs, max_episode_steps=cfg.max_episode_steps,
+                                   start_states=training_starts(model, cfg.exploring_starts))
         self.states = self.envs.reset(seed=[int(x) for x in self.rng.integers(2**32, size=cfg.n_envs)])
         self.q = np.full((model.n_states, 4), float(cfg.q_init))
         self.alpha, self.epsilon = cfg.alpha_schedule(), cfg.epsilon_schedule()

@@ -51,6 +51,7 @@ from ..exact.evaluation import CONSECUTIVE, first_near_optimal
 from ..validate import check_fields
 from ..world.env import DEFAULT_MAX_EPISODE_STEPS
 from .schedules import ConstantSchedule, LinearSchedule, epsilon_checks, epsilon_schedule
+from .starts import exploring_start_states  # noqa: F401  (part of this module's interface)
 
 __all__ = ["QLearningConfig", "train_q_learning", "td_update", "epsilon_greedy", "steps_to_near_optimal",
            "exploring_start_states"]
@@ -158,13 +159,6 @@ class QLearningConfig:
     def from_json(cls, text: str) -> "QLearningConfig":
         """Rebuild a config from :meth:`to_json`."""
         return cls(**json.loads(text))
-
-
-def exploring_start_states(model) -> np.ndarray:
-    """States an exploring start may draw: water connected to the berth, minus the berth."""
-    reach = model.port_map.reachable().copy()
-    reach[model.port_map.goal] = False
-    return np.flatnonzero(reach.ravel())
 
 
 def td_update(q, states, actions, rewards, next_states, terminated, alpha, gamma):

@@ -50,11 +50,29 @@ class SumTree:
         self._view = self._leaves.view()
         self._view.flags.writeable = False
         self._roots = np.arange(M, 2 * M)[:, None]  # (M, 1): member m's root is node M + m
+        self._nodes = t.view()
+        self._nodes.flags.writeable = False
+        self._root_values = self._nodes[M:2 * M, None]  # (M, 1) view: each member's total
 
     def _rows(self, x, dtype) -> np.ndarray:
         """``x`` as ``(M, B)``: a single tree's 1-D batch gets the member axis."""
         x = np.asarray(x, dtype=dtype)
         return x.reshape(1, -1) if self.single else x
+
+    @property
+    def nodes(self) -> np.ndarray:
+        """Read-only view of the flat node array: node ``i``'s children are ``2i`` and ``2i + 1``
+        (nodes ``[0, M)`` are unused; chapter 5 draws a tree from it)."""
+        return self._nodes
+
+    @property
+    def root_values(self) -> np.ndarray:
+        """Read-only ``(M, 1)`` view of every member's root, the sum of its leaves."""
+        return self._root_values
+
+    def member_leaves(self, m: int) -> np.ndarray:
+        """A copy of member ``m``'s ``capacity`` leaf values."""
+        return self._leaves[m].copy()
 
     @property
     def priorities(self) -> np.ndarray:
@@ -92,9 +110,9 @@ class SumTree:
             raise ValueError(f"indices must lie in [0, {self.capacity}), got [{indices.min()}, {indices.max()}]")
         if not (np.isfinite(priorities).all() and priorities.min() >= 0):
             raise ValueError("priorities must be finite and non-negative")
-        self._set(indices, priorities)
+        self.set_unchecked(indices, priorities)
 
-    def _set(self, indices: np.ndarray, priorities: np.ndarray) -> None:
+    def set_unchecked(self, indices: np.ndarray, priorities: np.ndarray) -> None:
         """:meth:`update` without the checks (int64 and float64 ``(M, B)`` arrays)."""
         nodes = ((self._roots << self._depth) + indices).ravel()  # the leaves' node numbers
         priorities = priorities.ravel()
@@ -130,10 +148,10 @@ class SumTree:
         values = np.minimum(np.maximum(self._rows(values, np.float64), 0.0), totals[:, None])
         if not _min(values, axis=None, initial=0.0) >= 0:
             raise ValueError("cannot search for NaN")
-        leaves = self._find(values)
+        leaves = self.find_unchecked(values)
         return leaves[0] if self.single else leaves
 
-    def _find(self, values: np.ndarray) -> np.ndarray:
+    def find_unchecked(self, values: np.ndarray) -> np.ndarray:
         """:meth:`find` without the checks: ``(M, B)`` float64 values in ``[0, total]``."""
         # cross the top levels at once: a prefix sum over each member's nodes of level `_top`
         # (np.searchsorted has no batch axis: one call per member, on that member's row; searching
@@ -159,10 +177,10 @@ class SumTree:
         leaves = nodes - (self._roots << self._depth)
         if _min(t[nodes], axis=None) == 0:
             empty = t[nodes] == 0
-            leaves[empty] = self._careful_find(values[empty], np.broadcast_to(rows, values.shape)[empty])
+            leaves[empty] = self.careful_find(values[empty], np.broadcast_to(rows, values.shape)[empty])
         return leaves
 
-    def _careful_find(self, values: np.ndarray, members=0) -> np.ndarray:
+    def careful_find(self, values: np.ndarray, members=0) -> np.ndarray:
         """The textbook walk from the root, going right only into subtrees with mass.
 
         ``values`` is a batch of prefix sums, ``members`` the member whose tree each one
