@@ -92,7 +92,7 @@ def test_perturbation_is_uniform_in_the_range_not_rays_two_factors():
 
 def test_record_drops_reports_undone_by_a_restore():
     r = lambda u: {"updates": u}
-    assert pbt_ray._without_rollbacks([r(50), r(100), r(150), r(100), r(150), r(200)]) == [r(50), r(100), r(150), r(200)]
+    assert pbt_ray.without_rollbacks([r(50), r(100), r(150), r(100), r(150), r(200)]) == [r(50), r(100), r(150), r(200)]
 
 
 def test_a_local_ray_instance_is_kept_on_loopback():

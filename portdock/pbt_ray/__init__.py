@@ -49,11 +49,11 @@ from ..learn.dqn import DQNConfig
 from ..learn.pbt import PBTConfig
 from ..provenance import LEARNING_MODULES
 from ..provenance import source_hash as _source_hash
-from .record import RayPBT, _without_rollbacks, initial_rates
+from .record import RayPBT, without_rollbacks, initial_rates
 from .trial import INSTALL, PerturbLearningRate, import_tune, member_class, recorder, scheduler
 
 __all__ = ["RayPBT", "PerturbLearningRate", "check_settings", "initial_rates", "member_class", "run", "source_hash",
-           "load_results", "INSTALL", "LOOPBACK", "use_loopback"]
+           "load_results", "INSTALL", "LOOPBACK", "use_loopback", "without_rollbacks"]
 
 #: ``ray.init`` settings of a local instance: its processes talk over the loopback address only.
 LOOPBACK = {"_node_ip_address": "127.0.0.1"}
@@ -137,6 +137,32 @@ def run(env, config: DQNConfig, pbt: PBTConfig = PBTConfig(), *, storage, name: 
     if (path / "portdock_run.json").is_file() and json.loads((path / "portdock_run.json").read_text()) != spec:
         raise ValueError(f"{path} holds another population (task, config or PBT settings differ): "
                          "give another storage or name, or delete that folder")
+    tune = _start_ray(address, num_cpus)
+    cls = tune.with_parameters(trainable or member_class(), env=env.unwrapped)
+    t0 = time.perf_counter()
+    if tune.Tuner.can_restore(str(path)):
+        tuner = tune.Tuner.restore(str(path), trainable=cls, resume_errored=True)
+    else:
+        path.mkdir(parents=True, exist_ok=True)
+        ckpt.atomic_write_text(path / "portdock_run.json", json.dumps(spec))
+        run_config = tune.RunConfig(name=name, storage_path=str(path.parent), verbose=1 if progress else 0,
+                                    failure_config=tune.FailureConfig(max_failures=max_failures),
+                                    callbacks=[recorder(path / "reports.jsonl"), *callbacks],
+                                    checkpoint_config=tune.CheckpointConfig(num_to_keep=4))
+        tuner = _new_tuner(tune, cls, config, pbt, run_config)
+    grid = tuner.fit()
+    errors = [r.error for r in grid if r.error is not None]
+    if errors:
+        first = (str(errors[0]).strip().splitlines() or [type(errors[0]).__name__])[0]
+        raise RuntimeError(f"{len(errors)} member(s) failed more than max_failures={max_failures} times (first: "
+                           f"{first}); fix the cause and run again with the same storage and name to resume")
+    record = RayPBT(pbt, config, _read_reports(path, pbt))
+    record.seconds = time.perf_counter() - t0
+    return record
+
+
+def _start_ray(address, num_cpus):
+    """Set Tune's reporting, start (or join) Ray, and return ``ray.tune``."""
     # one result per Tune step (PBT pauses members at rounds), no logger files besides ours, and
     # Tune's record of each member's latest checkpoint written every 2 s (a killed driver resumes from it)
     for var, value in (("TUNE_RESULT_BUFFER_LENGTH", "1"), ("TUNE_DISABLE_AUTO_CALLBACK_LOGGERS", "1"),
@@ -155,33 +181,25 @@ def run(env, config: DQNConfig, pbt: PBTConfig = PBTConfig(), *, storage, name: 
         ray.init(address=None if local else address, num_cpus=num_cpus, include_dashboard=False,
                  logging_level="warning", log_to_driver=False, runtime_env={"env_vars": {"OMP_NUM_THREADS": "1"}},
                  **LOOPBACK if local else {})
-    cls = tune.with_parameters(trainable or member_class(), env=env.unwrapped)
+    return tune
+
+
+def _new_tuner(tune, cls, config: DQNConfig, pbt: PBTConfig, run_config):
+    """A Tuner of one trial per member, seeded and rated as :class:`PBT` seeds and rates them (step 1)."""
     seeds = [pbt.seed * 1000 + m for m in range(pbt.members)]  # as PBT seeds its members
-    common = {"dqn": config.to_json(), "interval": pbt.interval, "eval_episodes": pbt.eval_episodes}
-    run_config = tune.RunConfig(name=name, storage_path=str(path.parent), verbose=1 if progress else 0,
-                                failure_config=tune.FailureConfig(max_failures=max_failures),
-                                callbacks=[recorder(path / "reports.jsonl"), *callbacks],
-                                checkpoint_config=tune.CheckpointConfig(num_to_keep=4))
-    t0 = time.perf_counter()
-    if tune.Tuner.can_restore(str(path)):
-        tuner = tune.Tuner.restore(str(path), trainable=cls, resume_errored=True)
-    else:
-        path.mkdir(parents=True, exist_ok=True)
-        ckpt.atomic_write_text(path / "portdock_run.json", json.dumps(spec))
-        rates = initial_rates(pbt).tolist()
-        space = {"member": tune.grid_search(list(range(pbt.members))),  # step 1: seeds and rates as PBT's
-                 "seed": tune.sample_from(lambda config: seeds[config["member"]]),
-                 "lr": tune.sample_from(lambda config: rates[config["member"]]), **common}
-        pbt_scheduler = scheduler(pbt, "score" if pbt.ranking == "exact" else "eval")
-        tuner = tune.Tuner(cls, param_space=space, run_config=run_config,
-                           tune_config=tune.TuneConfig(scheduler=pbt_scheduler, reuse_actors=True,
-                                                       trial_dirname_creator=lambda t: f"member_{t.config['member']:03d}"))
-    grid = tuner.fit()
-    errors = [r.error for r in grid if r.error is not None]
-    if errors:
-        first = (str(errors[0]).strip().splitlines() or [type(errors[0]).__name__])[0]
-        raise RuntimeError(f"{len(errors)} member(s) failed more than max_failures={max_failures} times (first: "
-                           f"{first}); fix the cause and run again with the same storage and name to resume")
+    rates = initial_rates(pbt).tolist()
+    space = {"member": tune.grid_search(list(range(pbt.members))),
+             "seed": tune.sample_from(lambda config: seeds[config["member"]]),
+             "lr": tune.sample_from(lambda config: rates[config["member"]]),
+             "dqn": config.to_json(), "interval": pbt.interval, "eval_episodes": pbt.eval_episodes}
+    pbt_scheduler = scheduler(pbt, "score" if pbt.ranking == "exact" else "eval")
+    return tune.Tuner(cls, param_space=space, run_config=run_config,
+                      tune_config=tune.TuneConfig(scheduler=pbt_scheduler, reuse_actors=True,
+                                                  trial_dirname_creator=lambda t: f"member_{t.config['member']:03d}"))
+
+
+def _read_reports(path: Path, pbt: PBTConfig) -> dict:
+    """Every member's reports from ``reports.jsonl``; KeyboardInterrupt if a member did not finish."""
     reports = {}
     for line in (path / "reports.jsonl").read_text().splitlines():
         try:
@@ -189,10 +207,8 @@ def run(env, config: DQNConfig, pbt: PBTConfig = PBTConfig(), *, storage, name: 
         except ValueError:
             continue  # cut short by a killed driver; the member reported it again after its restore
         reports.setdefault(row["member"], []).append(row)
-    unfinished = [m for m in range(pbt.members) if not _without_rollbacks(reports.get(m, [{"done": False}]))[-1]["done"]]
+    unfinished = [m for m in range(pbt.members) if not without_rollbacks(reports.get(m, [{"done": False}]))[-1]["done"]]
     if unfinished:  # Ctrl-C: Tune saved its state; nothing is lost
         raise KeyboardInterrupt(f"the population stopped with {len(unfinished)} member(s) unfinished; run it again "
                                 f"with the same storage ({path.parent}) and name to resume from Ray's checkpoints")
-    record = RayPBT(pbt, config, reports)
-    record.seconds = time.perf_counter() - t0
-    return record
+    return reports

@@ -31,7 +31,7 @@ class RayPBT(PBT):
     def __init__(self, pbt: PBTConfig, config: DQNConfig, reports: dict):
         self.pbt, self.config = pbt, config
         metric = "score" if pbt.ranking == "exact" else "eval"
-        kept = {m: _without_rollbacks(reports.get(m, [])) for m in range(pbt.members)}
+        kept = {m: without_rollbacks(reports.get(m, [])) for m in range(pbt.members)}
         rounds = sorted(set.intersection(*[{r["updates"] for r in rs if r["at_round"] and not r["done"]}
                                            for rs in kept.values()]))
         at = {(m, r["updates"]): r for m, rs in kept.items() for r in rs}
@@ -79,7 +79,7 @@ class RayPBT(PBT):
         return cls(pbt, DQNConfig.from_json(data["config"]), {int(m): rs for m, rs in data["reports"].items()})
 
 
-def _without_rollbacks(reports: list) -> list:
+def without_rollbacks(reports: list) -> list:
     """A member's reports in order, minus those undone by a restore to an earlier checkpoint."""
     kept = []
     for r in reports:

@@ -81,6 +81,63 @@ def scheduler(pbt: PBTConfig, metric: str):
 _MEMBER = None
 
 
+def new_agent(env, c: dict) -> DQN:
+    """A fresh member's one-learner :class:`DQN`: the trial's config, seed and rate (step 1)."""
+    return DQN(env, DQNConfig.from_json(c["dqn"]), seeds=[c["seed"]], learning_rates=[c["lr"]])
+
+
+def train_round(agent: DQN, c: dict) -> bool:
+    """Train ``agent`` up to the next multiple of ``c["interval"]`` updates (step 2); True if it got there.
+
+    The trial's rate is written into the optimizer first, so it is the one Adam applies
+    (Ray #62173); an evaluation that fell due at the round is made before training, after
+    any copy, as :meth:`portdock.pbt.PBT.run` makes it.
+    """
+    cfg = agent.config
+    agent.optimizer.lr[0] = c["lr"]
+    h = agent.histories[0]
+    if agent.step // cfg.eval_every * cfg.eval_every > (h["eval/step"] or [0])[-1]:
+        agent.evaluate(0.0)
+    target = (agent.updates // c["interval"] + 1) * c["interval"]
+    agent.run(progress=False, callback=lambda a: a.updates >= target)
+    return agent.updates >= target
+
+
+def last_eval(agent: DQN, episodes: int) -> float:
+    """*Eval* of step 3: the mean of the member's last ``episodes`` episode returns (-inf before any)."""
+    returns = agent.histories[0]["charts/episodic_return"][-episodes:]
+    return float(np.mean(returns)) if returns else -np.inf
+
+
+def report(agent: DQN, c: dict, at_round: bool, copied, reported: dict) -> dict:
+    """A Tune step's result: *Eval*, the exact score of the greedy policy, the rate, any copy, the new history."""
+    h = agent.histories[0]
+    score = agent.score_policies(agent.greedy_policies())[0]
+    return {"member": c["member"], "updates": agent.updates, "step": agent.step,
+            "round_updates": agent.updates // c["interval"] * c["interval"], "at_round": at_round,
+            "eval": last_eval(agent, c["eval_episodes"]), "score": float(score.score.min()),
+            "near_optimal": bool(score.near_optimal), "lr": float(agent.optimizer.lr[0]),
+            "copied": copied, "history": {k: v[reported[k]:] for k, v in h.items()},
+            "done": agent.step >= agent.config.total_steps}
+
+
+def adopt(agent: DQN, c: dict, meta: dict):
+    """After a restore: a copy of another member (step 5) gets this member's own random streams.
+
+    Returns the record of the copy (None if the checkpoint was the member's own). Either
+    way the trial's (perturbed) rate replaces the one in the donor's optimizer state.
+    """
+    copied = None
+    if meta["member"] != c["member"]:
+        agent.rngs[0] = np.random.default_rng([c["seed"], 1, agent.updates])
+        agent.replay.rngs[0] = np.random.default_rng([c["seed"], 2, agent.updates])
+        agent.seeds = [c["seed"]]
+        copied = {"donor": meta["member"], "updates": agent.updates, "step": agent.step,
+                  "factor": c.get("factor"), "lr": c["lr"], "donor_eval": meta["eval"]}
+    agent.optimizer.lr[0] = c["lr"]
+    return copied
+
+
 def member_class():
     """The Tune ``Trainable`` of one member (made on first use, as it needs Ray)."""
     global _MEMBER
@@ -100,51 +157,26 @@ def member_class():
             return True
 
         def step(self):
-            c = self.config
             if self.agent is None:  # a fresh member (a restore fills the agent in)
-                self.agent = DQN(self.env, DQNConfig.from_json(c["dqn"]), seeds=[c["seed"]], learning_rates=[c["lr"]])
+                self.agent = new_agent(self.env, self.config)
                 self.reported = {k: 0 for k in self.agent.histories[0]}
-            agent, cfg = self.agent, self.agent.config
-            agent.optimizer.lr[0] = c["lr"]  # the trial's rate is the one Adam applies (Ray #62173)
-            h = agent.histories[0]
-            if agent.step // cfg.eval_every * cfg.eval_every > (h["eval/step"] or [0])[-1]:
-                agent.evaluate(0.0)  # the evaluation due at the round, after the copy (as PBT.run)
-            target = (agent.updates // c["interval"] + 1) * c["interval"]
-            agent.run(progress=False, callback=lambda a: a.updates >= target)
-            returns = h["charts/episodic_return"][-c["eval_episodes"]:]
-            score = agent.score_policies(agent.greedy_policies())[0]
-            done = agent.step >= cfg.total_steps
-            result = {"member": c["member"], "updates": agent.updates, "step": agent.step,
-                      "round_updates": agent.updates // c["interval"] * c["interval"], "at_round": agent.updates >= target,
-                      "eval": float(np.mean(returns)) if returns else -np.inf, "score": float(score.score.min()),
-                      "near_optimal": bool(score.near_optimal), "lr": float(agent.optimizer.lr[0]),
-                      "copied": self.copied, "history": {k: v[self.reported[k]:] for k, v in h.items()}, "done": done}
-            self.reported = {k: len(v) for k, v in h.items()}
+            at_round = train_round(self.agent, self.config)
+            result = report(self.agent, self.config, at_round, self.copied, self.reported)
+            self.reported = {k: len(v) for k, v in self.agent.histories[0].items()}
             self.copied = None
             return result
 
         def save_checkpoint(self, checkpoint_dir):
             self.agent.save(Path(checkpoint_dir) / "member.pt")
             meta = {"member": self.config["member"], "reported": self.reported,
-                    "eval": self._last_eval()}
+                    "eval": last_eval(self.agent, self.config["eval_episodes"])}
             ckpt.atomic_write_text(Path(checkpoint_dir) / "member.json", json.dumps(meta))
-
-        def _last_eval(self):
-            returns = self.agent.histories[0]["charts/episodic_return"][-self.config["eval_episodes"]:]
-            return float(np.mean(returns)) if returns else -np.inf
 
         def load_checkpoint(self, checkpoint_dir):
             meta = json.loads((Path(checkpoint_dir) / "member.json").read_text())
             self.agent = DQN.load(Path(checkpoint_dir) / "member.pt", self.env)
             self.reported = meta["reported"]  # what was reported before the save: report only what is new
-            c, agent = self.config, self.agent
-            if meta["member"] != c["member"]:  # an exploit (step 5): the member's own random streams
-                agent.rngs[0] = np.random.default_rng([c["seed"], 1, agent.updates])
-                agent.replay.rngs[0] = np.random.default_rng([c["seed"], 2, agent.updates])
-                agent.seeds = [c["seed"]]
-                self.copied = {"donor": meta["member"], "updates": agent.updates, "step": agent.step,
-                               "factor": c.get("factor"), "lr": c["lr"], "donor_eval": meta["eval"]}
-            agent.optimizer.lr[0] = c["lr"]  # the perturbed rate, not the one in the donor's optimizer state
+            self.copied = adopt(self.agent, self.config, meta)
 
     _MEMBER = Member
     return Member
