@@ -19,7 +19,7 @@ The DQN learners use the book's settings (:func:`portdock.dqn.book_config`) with
 2 500; ``--set`` changes any other field for all of them (``--set hidden=256,256``). A run
 *counts* as near-optimal once its greedy policy has been near-optimal
 (:class:`portdock.evaluation.Scorer`: score >= 0.98 and docking probability >= 0.99 from
-every start) at 3 evaluations in a row (:func:`portdock.dqn.first_near_optimal`); the
+every start) at 3 evaluations in a row (:func:`portdock.stats.steps_to_threshold`); the
 figures are those of the third. Every seed is trained alone, so its seconds are its own;
 then all seeds of ``--stacked`` are trained once more stacked in one
 :class:`portdock.dqn.DQN` object, to show what ``M`` seeds cost together against one::
@@ -52,7 +52,7 @@ from portdock import maps
 from portdock.bench import TimedScorer, censored_median, censored_summary, header, load
 from portdock.bench import table as report_table
 from portdock.bench import run_outcome as outcome
-from portdock.dqn import DQN, LARGE_PORT, DQNConfig, book_config, first_near_optimal
+from portdock.dqn import DQN, LARGE_PORT, DQNConfig, book_config
 from portdock.evaluation import CONSECUTIVE, Scorer  # CONSECUTIVE: 3 evaluations in a row
 from portdock.qlearning import QLearningConfig, train_q_learning
 

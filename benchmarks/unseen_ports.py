@@ -31,10 +31,9 @@ from pathlib import Path
 import numpy as np
 import torch
 
-from portdock import improved, maps, planning
+from portdock import improved, maps, planning, stats
 from portdock.evaluation import Scorer
 from portdock.checkpoint import atomic_write_text, task_fingerprint
-from portdock.evaluation import first_near_optimal
 from portdock.provenance import provenance
 
 SIZES = [(20, 28), (32, 45), (50, 70)]
@@ -76,13 +75,12 @@ def main(argv=None) -> int:
             env = improved.paper_task(pm)
             t0 = time.perf_counter()
             trained = improved.train(env, "improved", [0], stop="best", progress=False)
-            hits = [first_near_optimal(hh) for hh in trained.histories]
-            reached = [x for x in hits if x is not None]
+            steps, reached = stats.steps_to_threshold(trained.histories)
             best = trained.histories[trained.best]
             data["ports"][name] = {
                 "seed": seed, "shape": [h, w], "water": int(pm.water.sum()), "task": task_fingerprint(env.unwrapped.model),
-                "budget": improved.default_budget(pm), "reached": bool(reached),
-                "steps": min(x["step"] for x in reached) if reached else None,
+                "budget": improved.default_budget(pm), "reached": bool(reached.any()),
+                "steps": int(steps.min()) if reached.any() else None,
                 "end_step": int(trained.agent.agent.step), "seconds": round(time.perf_counter() - t0, 1),
                 "worst_score": float(min(best["eval/score"][-1]))}
             data["provenance"]["command"] = prov["command"]

@@ -52,11 +52,11 @@ import numpy as np
 import torch
 
 import portdock
-from portdock import maps
+from portdock import maps, stats
 from portdock.bench import TimedScorer, censored_median, censored_summary, header, load
 from portdock.bench import table as table_text
 from portdock.bench import run_outcome as outcome
-from portdock.dqn import DQN, book_config, chart_potential, distance_potential, first_near_optimal
+from portdock.dqn import DQN, book_config, chart_potential, distance_potential
 from portdock.evaluation import CONSECUTIVE, Scorer
 from portdock.networks import state_features
 
@@ -135,10 +135,10 @@ def run_ours_stacked(port: str, cfg, seeds: list[int]) -> dict:
     agent = DQN(make_env(port), cfg, seeds=seeds)
     w0, c0 = time.perf_counter(), time.process_time()
     agent.run(progress=False, stop_when_near_optimal=True)
-    hits = [first_near_optimal(h, CONSECUTIVE) for h in agent.histories]
-    return {"reached": sum(h is not None for h in hits), "steps": agent.step, "wall_s": time.perf_counter() - w0,
+    steps, reached = stats.steps_to_threshold(agent.histories, consecutive=CONSECUTIVE)
+    return {"reached": int(reached.sum()), "steps": agent.step, "wall_s": time.perf_counter() - w0,
             "cpu_s": time.process_time() - c0, "train_s": agent.seconds, "load": load(),
-            "member_steps": [h["step"] if h else None for h in hits]}
+            "member_steps": [int(s) if r else None for s, r in zip(steps, reached)]}
 
 
 # -- Stable-Baselines3 ---------------------------------------------------------------

@@ -32,13 +32,13 @@ from __future__ import annotations
 import dataclasses
 import time
 import warnings
-from dataclasses import dataclass
 from typing import NamedTuple
 
 import numpy as np
 
 from .dqn import DQN, DQNConfig, book_config
 from ..exact.evaluation import first_near_optimal
+from .table2 import TABLE_II, TableRow  # noqa: F401  (the learner's record of Table II)
 from .pbt import PBT, PBTConfig
 
 __all__ = ["LEARNERS", "PAPER_COLLISION", "paper_task", "base_config", "learner_config", "improved_pbt", "TABLE_II",
@@ -119,43 +119,6 @@ def improved_pbt(seed: int = 0, **changes) -> PBTConfig:
     base = dict(members=10, interval=1_250, truncation=0.2, perturb=(0.8, 1.2), lr_range=(1e-4, 1e-3),
                 eval_episodes=10, ranking="returns", seed=seed)
     return PBTConfig(**{**base, **changes})
-
-
-@dataclass(frozen=True)
-class TableRow:
-    """One value of the paper's Table II and what this package does with it."""
-
-    parameter: str
-    paper: str
-    here: str
-    kept: bool
-    why: str
-
-
-#: Every value of the paper's Table II: kept, or changed and why (with the measurement).
-TABLE_II = (
-    TableRow("minibatch", "32", "64", False,
-             "2 updates of 64 per step of the 16 episodes, 8 sampled transitions per env step; on the marina "
-             "the learner is arithmetic-bound, and large_port_config's 4 updates of 256 cost 8 times as much; "
-             "chapter 8's experiment measures what 8 per env step reach with the chart's action values as help"),
-    TableRow("replay memory size", "10 000", "300 000", False,
-             "the whole budget is kept: with 100 000, tuning runs that had been near-optimal fell back once "
-             "their first data were overwritten; the marina has 2 540 x 4 state-actions"),
-    TableRow("discount factor", "0.9", "0.99", False,
-             "with 0.9 the discounted optimum does not dock from a start 80-114 moves away (chapter 3)"),
-    TableRow("initial learning rate", "1e-4", "1e-4 .. 1e-3", False,
-             "PBT draws each member's initial rate log-uniformly from [1e-4, 1e-3], Table II's value the "
-             "lowest; a first tuning population drawn from [3e-4, 3e-3] ended at its low end (chapter 8 plots "
-             "where the experiment's populations went)"),
-    TableRow("initial exploration", "1", "1", True, "ε starts at 1 (eq. 7 fitted so that ε(0) = 1)"),
-    TableRow("iterations in model update", "10^4", "1 250", False,
-             "read as updates between PBT rounds; with 2 updates per step of the 16 episodes, 10^4 would "
-             "give 3 rounds in the marina's budget of 314 000 env steps, 1 250 gives 31 (one every 10 000 "
-             "env steps)"),
-    TableRow("parallel nodes", "10", "10", True, "10 members, one stacked network, one batched call for all"),
-    TableRow("α", "0.5", "0.5", True, "priority exponent of eq. (5)"),
-    TableRow("β", "0.5", "0.5", True, "importance-weight exponent, fixed"),
-)
 
 
 class Trained(NamedTuple):

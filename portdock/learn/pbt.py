@@ -185,10 +185,7 @@ class PBT:
         its exploit/explore steps) is saved every ``checkpoint_every`` env steps, at the
         end and on Ctrl-C; :meth:`load` continues it exactly.
         """
-        def callback(agent: DQN) -> bool:
-            return self.after_iteration(agent)
-
-        return self.agent.run(until=until, progress=progress, callback=callback, checkpoint_path=checkpoint_path,
+        return self.agent.run(until=until, progress=progress, callback=self.after_iteration, checkpoint_path=checkpoint_path,
                               checkpoint_every=checkpoint_every, saver=self.save,
                               stop=None if stop is None else (lambda agent: bool(stop(self))))
 

@@ -45,7 +45,8 @@ def steps_to_threshold(histories, key: str = "step", consecutive: int = CONSECUT
     clock, ``history["eval/seconds"]``). A run that never counts gets ``inf`` and
     ``reached = False``; so does one that counts only after ``budget`` (in units of
     ``key``), which puts runs of different lengths on one common budget. A history that
-    does not record ``key`` (tabular Q-learning has no updates or seconds) gives ``inf``.
+    does not record ``key`` (one stored before every learner recorded updates and seconds)
+    gives ``inf``.
     """
     if isinstance(histories, dict):
         histories = [histories]
@@ -54,7 +55,7 @@ def steps_to_threshold(histories, key: str = "step", consecutive: int = CONSECUT
     values, reached = [], []
     for h in histories:
         hit = first_near_optimal(h, consecutive)
-        # a history without eval/updates or eval/seconds (tabular Q-learning): inf, yet reached
+        # a history without eval/updates or eval/seconds (an old format): inf, yet reached
         v = float(hit[key]) if hit is not None and hit[key] is not None else np.inf
         late = budget is not None and v > budget
         reached.append(hit is not None and not late)
