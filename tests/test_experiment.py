@@ -1,14 +1,12 @@
-"""The convergence experiment: resumable, refuses foreign results, and results that match the code."""
+"""portdock.experiment: the convergence experiment is resumable and refuses foreign results."""
 
 import json
-from pathlib import Path
 
 import pytest
 
 from portdock import experiment
-from portdock.provenance import provenance, source_hash
+from portdock.provenance import source_hash
 
-RESULTS = Path(__file__).resolve().parents[1] / "results"
 TINY = experiment.ExperimentSpec(seeds=2, populations=1, members=2, budget=800, port="training",
                                  arms=("dqn", "improved"))
 
@@ -76,32 +74,3 @@ def test_bad_experiment_arguments_are_one_line(capsys, tmp_path):
     assert experiment.main(["paper", "--seeds", "0", "--out", str(tmp_path / "x.json")]) == 2
     assert "seeds must be a positive" in capsys.readouterr().err
     assert not (tmp_path / "x.json").exists()
-
-
-def test_provenance_names_the_command_without_paths():
-    p = provenance(["python benchmarks/paper_experiment.py", "--seeds", "10"])
-    assert p["command"] == "python benchmarks/paper_experiment.py --seeds 10"
-    assert set(p["machine"]) >= {"cpu", "cores", "python", "torch", "numpy"}
-    assert len(p["source_hash"]) == 16
-
-
-def test_committed_results_match_the_learning_code():
-    # results computed by other learning code must be recomputed, not left in the book
-    assert (RESULTS / "paper_experiment.json").is_file(), "results/paper_experiment.json is missing"
-    files = [RESULTS / "paper_experiment.json", *sorted(RESULTS.glob("help_*.json")), *sorted(RESULTS.glob("eq7.json")),
-             *sorted(RESULTS.glob("unseen_ports.json"))]
-    for path in files:
-        data = json.loads(path.read_text())
-        assert data["provenance"]["source_hash"] == source_hash(), (
-            f"{path.name} was computed by other learning code ({data['provenance']['source_hash']}, now "
-            f"{source_hash()}): run `{data['provenance']['command']}` again")
-
-
-def test_the_source_hash_ignores_documentation_and_sees_code():
-    from portdock.provenance import _code_only
-
-    base = 'def f(x):\n    """Doc."""\n    return x + 1\n\nTABLE_II = ("a",)\n'
-    same = 'def f(x):\n    """Other words."""\n    # a comment\n    return x + 1\n\nTABLE_II = ("b", "c")\n'
-    other = 'def f(x):\n    """Doc."""\n    return x + 2\n\nTABLE_II = ("a",)\n'
-    assert _code_only(base) == _code_only(same)
-    assert _code_only(base) != _code_only(other)

@@ -1,10 +1,10 @@
-"""portdock.provenance.restamp: a results file re-hashed in place, nothing else changed."""
+"""portdock.provenance: the command without paths, the source hash of the code alone, restamp."""
 
 import json
 
 import pytest
 
-from portdock.provenance import restamp
+from portdock.provenance import provenance, restamp
 
 
 @pytest.mark.parametrize("indent", [None, 1])
@@ -25,3 +25,20 @@ def test_restamp_changes_only_the_hash_and_its_note(tmp_path, indent):
         "moved again; before that: moved, not changed"
     with pytest.raises(ValueError, match="records source hash c{16}, not d{16}"):
         restamp(path, "d" * 16, "e" * 16, "wrong")
+
+
+def test_provenance_names_the_command_without_paths():
+    p = provenance(["python benchmarks/paper_experiment.py", "--seeds", "10"])
+    assert p["command"] == "python benchmarks/paper_experiment.py --seeds 10"
+    assert set(p["machine"]) >= {"cpu", "cores", "python", "torch", "numpy"}
+    assert len(p["source_hash"]) == 16
+
+
+def test_the_source_hash_ignores_documentation_and_sees_code():
+    from portdock.provenance import _code_only
+
+    base = 'def f(x):\n    """Doc."""\n    return x + 1\n\nTABLE_II = ("a",)\n'
+    same = 'def f(x):\n    """Other words."""\n    # a comment\n    return x + 1\n\nTABLE_II = ("b", "c")\n'
+    other = 'def f(x):\n    """Doc."""\n    return x + 2\n\nTABLE_II = ("a",)\n'
+    assert _code_only(base) == _code_only(same)
+    assert _code_only(base) != _code_only(other)

@@ -115,13 +115,9 @@ class QLearner:
         self._loss_sum, self._loss_count = 0.0, 0
         return [float(mean)]
 
-    def evaluate(self, sps: float) -> None:
-        """Score the greedy policy exactly and append to the history (:func:`loop.evaluate`)."""
-        loop.evaluate(self, sps)
-
-    def run(self, until: int | None = None, progress: bool = True, **kwargs) -> list[dict]:
-        """Train until ``until`` global env steps; see :func:`portdock.learn.loop.run`."""
-        return loop.run(self, until, progress, **kwargs)
+    # the shared loop's functions, as methods: ``evaluate(sps)`` and ``run(until, progress, ...)``
+    evaluate = loop.evaluate
+    run = loop.run
 
     # -- checkpoints -------------------------------------------------------------------
     def state_dict(self) -> dict:

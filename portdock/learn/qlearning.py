@@ -41,7 +41,6 @@ Introduced in chapter 2, *Tabular Q-learning*.
 
 from __future__ import annotations
 
-import dataclasses
 import json
 from dataclasses import dataclass
 
@@ -50,7 +49,8 @@ import numpy as np
 from ..exact.evaluation import CONSECUTIVE, first_near_optimal
 from ..validate import check_fields
 from ..world.env import DEFAULT_MAX_EPISODE_STEPS
-from .schedules import ConstantSchedule, LinearSchedule, epsilon_checks, epsilon_schedule
+from .config import DQNConfig
+from .schedules import ConstantSchedule, LinearSchedule, epsilon_checks
 from .starts import exploring_start_states  # noqa: F401  (part of this module's interface)
 
 __all__ = ["QLearningConfig", "train_q_learning", "td_update", "epsilon_greedy", "steps_to_near_optimal",
@@ -146,14 +146,9 @@ class QLearningConfig:
             return ConstantSchedule(self.alpha)
         return LinearSchedule(self.alpha, self.alpha_end, self.alpha_fraction * self.total_steps)
 
-    def epsilon_schedule(self):
-        """The exploration rate as a schedule of the global env step (:func:`portdock.schedules.epsilon_schedule`)."""
-        return epsilon_schedule(self.epsilon, self.epsilon_start, self.epsilon_end, self.epsilon_fraction,
-                                self.total_steps)
-
-    def to_json(self) -> str:
-        """The config as JSON (checkpoints store it)."""
-        return json.dumps(dataclasses.asdict(self))
+    # the same ε schedule and JSON form as DQNConfig's: one convention for both learners
+    epsilon_schedule = DQNConfig.epsilon_schedule
+    to_json = DQNConfig.to_json
 
     @classmethod
     def from_json(cls, text: str) -> "QLearningConfig":
