@@ -7,8 +7,6 @@ from __future__ import annotations
 
 import dataclasses
 import json
-import shlex
-import signal
 import sys
 import time
 from pathlib import Path
@@ -16,6 +14,7 @@ from pathlib import Path
 import numpy as np
 
 from .args import CLIError, EXIT_INTERRUPTED
+from .runs import StopOnSignal, run_record, save_interrupted
 from .task import Task
 
 
@@ -51,81 +50,6 @@ def warn_if_the_optimum_does_not_dock(env, scorer, horizon: int) -> float:
     return worst
 
 
-class _StopOnSignal:
-    """Ctrl-C / SIGTERM set a flag that the training loop reads once per iteration.
-
-    The learner then stops at the end of an iteration, a consistent point to save. A
-    second signal gives up waiting (``KeyboardInterrupt``); an atomic save it cuts short
-    leaves the previous checkpoint in place.
-    """
-
-    def __init__(self):
-        self.signal = None
-        self._before = {}
-
-    def __enter__(self):
-        for sig in (signal.SIGINT, signal.SIGTERM):
-            try:
-                self._before[sig] = signal.signal(sig, self._handle)
-            except ValueError:  # not the main thread: leave signals alone
-                pass
-        return self
-
-    def _handle(self, signum, frame):
-        if self.signal is not None:
-            raise KeyboardInterrupt
-        self.signal = signum
-        print("\nportdock: stopping at the end of this iteration to save the run (press Ctrl-C again to abandon "
-              "the save)", file=sys.stderr, flush=True)
-
-    def __call__(self, agent) -> bool:
-        return self.signal is not None
-
-    def __exit__(self, *exc):
-        for sig, handler in self._before.items():
-            signal.signal(sig, handler)
-        return False
-
-
-def _resume_command(argv, checkpoint_dir: Path) -> str:
-    """The command that continues this run: the same flags, with the checkpoint and ``--resume``."""
-    kept, skip = [], False
-    for a in argv:
-        if skip:
-            skip = False
-            continue
-        if a in ("--checkpoint-dir", "--resume") or a.startswith("--checkpoint-dir="):
-            skip = a == "--checkpoint-dir"
-            continue
-        kept.append(a)
-    return "python -m portdock " + shlex.join([*kept, "--checkpoint-dir", str(checkpoint_dir), "--resume"])
-
-
-def _run_record(agent, argv, status: str, checkpoint: Path | None, until: int) -> dict:
-    from ..exact.evaluation import first_near_optimal
-
-    h = agent.histories[0]
-    last = {k: h[k][-1] for k in ("eval/step", "eval/score", "eval/success", "eval/near_optimal") if h[k]}
-    near = first_near_optimal(h)
-    record = {"command": "python -m portdock " + shlex.join(argv), "status": status,
-              "env_steps": int(agent.step), "until": int(until), "total_steps": int(agent.config.total_steps),
-              "seconds": round(float(agent.seconds), 2), "seeds": list(agent.seeds),
-              "last_evaluation": {k.split("/")[1]: v for k, v in last.items()},
-              "near_optimal_at": near["step"] if near else None,
-              "checkpoint": str(checkpoint) if checkpoint is not None else None}
-    if checkpoint is not None and status == "interrupted":
-        record["resume"] = _resume_command(argv, checkpoint.parent)
-    return record
-
-
-def _free_folder(base: Path) -> Path:
-    for i in range(1, 10_000):
-        candidate = base if i == 1 else base.with_name(f"{base.name}-{i}")
-        if not candidate.exists():
-            return candidate
-    raise CLIError(f"no free folder name beside {base}")  # pragma: no cover
-
-
 def _train(args, task: Task, argv, until: int | None = None):
     """Build or load the learner and train it under the Ctrl-C guard.
 
@@ -141,7 +65,7 @@ def _train(args, task: Task, argv, until: int | None = None):
     if auto:
         print(f"portdock: training until near-optimal on the exact score (3 evaluations in a row), at most "
               f"{until:,} env steps (60 000 + 100 per water cell); --steps sets a fixed budget", file=sys.stderr)
-    guard = _StopOnSignal()
+    guard = StopOnSignal()
 
     def callback(a) -> bool:
         if population is not None:
@@ -157,10 +81,10 @@ def _train(args, task: Task, argv, until: int | None = None):
                   saver=population.save if population is not None else None, stop=near_optimal)
         interrupted = guard.signal is not None and agent.step < until
         if interrupted:
-            _save_interrupted(args, agent, population, argv, path, until)
+            save_interrupted(args, agent, population, argv, path, until)
         elif path is not None:
             ckpt.atomic_write_text(path.parent / "run.json",
-                                   json.dumps(_run_record(agent, argv, "finished", path, until), indent=2))
+                                   json.dumps(run_record(agent, argv, "finished", path, until), indent=2))
     return agent, interrupted, optimal_success, until
 
 
@@ -198,23 +122,6 @@ def _learner(args, task: Task, until: int | None):
             agent = DQN(env, cfg, seeds=[seed])
         until = cfg.total_steps
     return agent, population, until
-
-
-def _save_interrupted(args, agent, population, argv, path, until: int) -> None:
-    """Save an interrupted run (beside ``plan``'s outputs when it has no checkpoint folder) and say how to resume."""
-    from ..learn import checkpoint as ckpt
-
-    if path is None:  # plan without a checkpoint folder: save the run beside its outputs
-        near = next((p for p in (args.json, getattr(args, "out", None)) if p is not None), None)
-        folder = _free_folder((near.parent if near is not None else Path(".")) / "portdock-run")
-        path = folder / "agent.pt"
-        (population or agent).save(path)
-    record = _run_record(agent, argv, "interrupted", path, until)
-    ckpt.atomic_write_text(path.parent / "run.json", json.dumps(record, indent=2))
-    if args.command == "train" and args.json is not None:
-        ckpt.atomic_write_text(args.json, json.dumps(record, indent=2))
-    print(f"portdock: interrupted at {agent.step} of {until} env steps; saved {path} and "
-          f"{path.parent / 'run.json'}; resume with: {record['resume']}", file=sys.stderr)
 
 
 def plan(args, task: Task, argv) -> int:
@@ -299,7 +206,7 @@ def train_command(args, task: Task, argv) -> int:
     if interrupted:
         return EXIT_INTERRUPTED
     if args.json is not None:
-        atomic_write_text(args.json, json.dumps(_run_record(agent, argv, "finished", task.checkpoint, until),
+        atomic_write_text(args.json, json.dumps(run_record(agent, argv, "finished", task.checkpoint, until),
                                                 indent=2))
     h = agent.histories[0]
     score = h["eval/score"][-1] if h["eval/score"] else None
