@@ -11,8 +11,10 @@ wall clock to other programs on the cores), best of ``--repeats``::
     python benchmarks/dqn_costs.py --plain --members 1 5 # DQN with uniform replay
     python benchmarks/dqn_costs.py --port bundled --members 1
 
-An iteration is one collect (16 env steps per learner) and two updates. Torch runs on
-one thread. Nothing is asserted, since timings depend on the machine.
+An iteration is one collect (16 env steps per learner) and two updates. Also timed: the
+Q-values of every state for every learner (``DQN.action_values``), the table that each
+evaluation scores and each copy into the target network refreshes. Torch runs on one
+thread. Nothing is asserted, since timings depend on the machine.
 """
 
 from __future__ import annotations
@@ -27,8 +29,8 @@ from portdock import maps
 from portdock.dqn import DQN, book_config
 
 
-def costs(env, cfg, members: int, iters: int, repeats: int) -> tuple[float, float]:
-    """Best-of-``repeats`` CPU ms of one collect and of one update, for ``members`` learners."""
+def costs(env, cfg, members: int, iters: int, repeats: int) -> tuple[float, float, float]:
+    """Best-of-``repeats`` CPU ms of one collect, one update and one all-state table, for ``members`` learners."""
     agent = DQN(env, cfg, seeds=list(range(members)))
     agent.run(until=11_000, progress=False)
     collect, update = [], []
@@ -41,7 +43,13 @@ def costs(env, cfg, members: int, iters: int, repeats: int) -> tuple[float, floa
         for _ in range(iters):
             agent.update()
         update.append((time.process_time() - c) / iters * 1e3)
-    return min(collect), min(update)
+    tables = []
+    for _ in range(repeats):
+        c = time.process_time()
+        for _ in range(max(1, iters // 10)):
+            agent.action_values()
+        tables.append((time.process_time() - c) / max(1, iters // 10) * 1e3)
+    return min(collect), min(update), min(tables)
 
 
 def main(argv=None) -> None:
@@ -59,10 +67,10 @@ def main(argv=None) -> None:
     cfg = book_config(total_steps=100_000, **changes)
     name = "DQN" if args.plain else "Double DQN + PER"
     for m in args.members:
-        c, u = costs(env, cfg, m, args.iters, args.repeats)
+        c, u, t = costs(env, cfg, m, args.iters, args.repeats)
         it = c + cfg.updates_per_iteration * u
         print(f"{name}, {args.port}, M={m}: collect {c:.3f} ms, update {u:.3f} ms, iteration {it:.3f} ms "
-              f"({it / m:.3f} ms per learner)", flush=True)
+              f"({it / m:.3f} ms per learner); all-state table {t:.3f} ms", flush=True)
 
 
 if __name__ == "__main__":
