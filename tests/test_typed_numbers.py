@@ -35,10 +35,15 @@ def test_glued_numbers_references_math_and_code_pass(tmp_path):
         "It docked in {glue:text}`docked` of {glue:}`runs` runs (eq. 5, Fig. 3, Table II, "
         "chapter 4, Algorithm 1, line 10).",
         "The update $Q \\leftarrow Q + 0.5\\,\\delta$ and `SEEDS = range(5, 20)` and\n\n"
-        "$$x = 3$$\n\n```python\ny = 12\n```\n\nThe step cost is -0.1, the threshold 0.98.",
+        "$$x = 3$$\n\n```python\ny = 12\n```\n\nThe step cost is -0.1, the discount $\\gamma = 0.99$.",
         "## Exercises\n\n1. Try 25, 250 and 2 500 updates.")
     assert list(check.findings(path)) == []
     assert check.main([str(path)]) == 0
+
+
+def test_a_typed_threshold_is_found_now_that_it_is_glued(tmp_path):
+    path = _notebook(tmp_path, "A run counts once it has scored at least 0.98 from both starts.")
+    assert [n for _, n, _ in check.findings(path)] == ["0.98"]
 
 
 def test_a_note_keeps_its_prose_checked(tmp_path):
