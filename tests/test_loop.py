@@ -5,6 +5,7 @@ import dataclasses
 import pytest
 
 from portdock.dqn import DQN, first_near_optimal
+from portdock.learn.loop import deferred_interrupt
 
 from dqn_cases import small_env, TINY
 
@@ -31,7 +32,21 @@ def test_bad_run_and_learner_arguments_are_refused():
         first_near_optimal({"eval/near_optimal": [False], "eval/step": [1]}, consecutive=0)
 
 
-def test_ctrl_c_finishes_the_iteration_saves_and_raises(tmp_path):
+@pytest.fixture
+def sigint_as_in_a_terminal():
+    """Python's own Ctrl-C handler for the test, whatever the runner inherited.
+
+    A test run started in the background (``cmd &`` in a script) inherits an ignored SIGINT,
+    which the loop rightly leaves alone; the handler is put back afterwards.
+    """
+    import signal
+
+    before = signal.signal(signal.SIGINT, signal.default_int_handler)
+    yield
+    signal.signal(signal.SIGINT, before)
+
+
+def test_ctrl_c_finishes_the_iteration_saves_and_raises(tmp_path, sigint_as_in_a_terminal):
     import os
     import signal
 
@@ -47,3 +62,15 @@ def test_ctrl_c_finishes_the_iteration_saves_and_raises(tmp_path):
         agent.run(progress=False, checkpoint_path=tmp_path / "agent.pt", callback=interrupt)
     assert DQN.load(tmp_path / "agent.pt", env).step == 640  # saved where it stopped
     assert signal.getsignal(signal.SIGINT) is signal.default_int_handler  # handler restored
+
+
+def test_an_ignored_ctrl_c_stays_ignored():
+    import signal
+
+    before = signal.signal(signal.SIGINT, signal.SIG_IGN)
+    try:
+        with deferred_interrupt() as interrupted:
+            assert signal.getsignal(signal.SIGINT) is signal.SIG_IGN  # a background job's choice is kept
+        assert not interrupted.is_set() and signal.getsignal(signal.SIGINT) is signal.SIG_IGN
+    finally:
+        signal.signal(signal.SIGINT, before)
