@@ -178,3 +178,23 @@ def test_start_share_puts_that_share_of_training_episodes_at_the_maps_starts():
     assert abs(np.isin(starts, own).mean() - 0.5) < 0.05
     with pytest.raises(ValueError, match="start_share"):
         dataclasses.replace(cfg, start_share=1.0)
+
+
+def test_a_given_scorer_is_the_one_that_scores_the_history():
+    """DQN(..., scorer=) replaces the default Scorer: a plain function of one policy is called once per learner."""
+    from portdock.evaluation import Scorer
+
+    env = small_env()
+    real = Scorer(env.unwrapped, horizon=TINY.max_episode_steps)
+    calls = []
+
+    def scorer(policy):
+        calls.append(policy.copy())
+        return real(policy)
+
+    agent = DQN(env, dataclasses.replace(TINY, total_steps=1_000), seeds=[0, 1], scorer=scorer)
+    agent.run(progress=False)
+    n_evals = len(agent.histories[0]["eval/step"])
+    assert n_evals >= 2 and len(calls) == 2 * n_evals  # every evaluation of both learners, through it
+    np.testing.assert_array_equal(calls[-1], agent.greedy_policies()[1])
+    assert agent.histories[1]["eval/score"][-1] == real(calls[-1]).score.tolist()

@@ -86,7 +86,7 @@ def test_sum_tree_walk_finds_the_leaf_whose_interval_holds_the_value():
     priorities = np.array([3.0, 1.0, 4.0, 1.0, 5.0, 9.0, 2.0, 6.0])
     tree = SumTree(8)
     tree.update(np.arange(8), priorities)
-    nodes = tree._tree[:16]
+    nodes = tree.nodes[:16]
     for value in [0.0, 2.99, 3.0, 13.5, 20.0, 30.99]:
         leaf, steps = plotting.sum_tree_walk(nodes, value)
         assert leaf == np.searchsorted(np.cumsum(priorities), value, side="right") == tree.find([value])[0]

@@ -1,13 +1,21 @@
 """portdock.threads: the thread counts numpy's BLAS and torch are set to."""
 
+import glob
 import os
 import subprocess
 import sys
+
+import numpy as np
 
 import pytest
 import torch
 
 from portdock import threads
+
+
+#: numpy's wheels bundle OpenBLAS here; a numpy built against another BLAS has none
+BUNDLED_OPENBLAS = bool(glob.glob(os.path.join(os.path.dirname(os.path.dirname(np.__file__)), "numpy.libs",
+                                               "*openblas*")))
 
 
 @pytest.fixture
@@ -30,7 +38,7 @@ def test_set_threads_reaches_torch_blas_and_the_environment(restore):
         assert torch.get_num_threads() == n
         assert os.environ["OPENBLAS_NUM_THREADS"] == str(n)
         # numpy's bundled OpenBLAS is told directly, although numpy was imported long before
-        assert threads.blas_threads() in (n, None)
+        assert threads.blas_threads() == n if BUNDLED_OPENBLAS else threads.blas_threads() in (n, None)
         assert threads.current()["blas"] == threads.blas_threads()
 
 
@@ -63,4 +71,4 @@ def test_the_package_runs_on_one_thread_unless_told_otherwise():
     for env, n in (({}, "1"), ({"PORTDOCK_THREADS": "2"}, "2"), ({"OMP_NUM_THREADS": "2"}, "2")):
         torch_n, variable, blas = _threads_in_a_fresh_process(**env)
         assert (torch_n, variable) == (n, n)
-        assert blas in (n, "None")
+        assert blas == n if BUNDLED_OPENBLAS else blas in (n, "None")

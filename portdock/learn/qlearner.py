@@ -23,6 +23,7 @@ from ..validate import as_model
 from ..world.vector import BatchedPortEnv
 from . import checkpoint as ckpt
 from . import loop
+from .agent import DQN
 from .qlearning import QLearningConfig, epsilon_greedy, td_update
 from .starts import training_starts
 
@@ -100,10 +101,8 @@ class QLearner:
         """``(1, S)``: the greedy action of the table in every state (ties: the lowest)."""
         return self.q.argmax(axis=-1)[None]
 
-    def score_policies(self, policies) -> list:
-        """The exact :class:`portdock.evaluation.Score` of each policy."""
-        many = getattr(self.scorer, "many", None)
-        return many(policies) if many is not None else [self.scorer(p) for p in policies]
+    # the same scoring as DQN's: the scorer's ``many`` if it has one, else one call per policy
+    score_policies = DQN.score_policies
 
     def learning_rates(self) -> list[float]:
         """``[α]`` at the current step."""
