@@ -1,28 +1,28 @@
 """Env steps, gradient updates and seconds until each learner's greedy policy counts as near-optimal.
 
-Everything runs on the bundled marina (``portdock.maps.bundled()``, 2 539 water cells)
+Everything runs on the bundled marina (``portdock.world.ports.bundled()``, 2 539 water cells)
 under medium wind. The learners:
 
-- ``q``: tabular Q-learning (:func:`portdock.qlearning.train_q_learning`), 128 episodes
+- ``q``: tabular Q-learning (:func:`portdock.learn.qlearning.train_q_learning`), 128 episodes
   side by side, ``alpha`` from 0.5 to 0.05 over 2e6 env steps, ``epsilon = 0.1``, ``Q0 = 0``;
 - ``dqn``: DQN, ``book_config(double=False, prioritized=False)``;
 - ``ddqn``: Double DQN, ``book_config(prioritized=False)``;
 - ``ddqn_per``: Double DQN with prioritized replay, ``book_config()``;
-- ``ddqn_per_large``: the same with :func:`portdock.dqn.large_port_config`'s changes
-  (:data:`portdock.dqn.LARGE_PORT`: a (128, 128) network, minibatches of 256, a replay
+- ``ddqn_per_large``: the same with :func:`portdock.learn.presets.large_port_config`'s changes
+  (:data:`portdock.learn.presets.LARGE_PORT`: a (128, 128) network, minibatches of 256, a replay
   memory of 100 000, 4 updates per step of the 16 episodes, ε falling over the first 5 %
   of the budget), a change to the book's settings found to let Double DQN + PER get
   there on this port.
 
-The DQN learners use the book's settings (:func:`portdock.dqn.book_config`) with
+The DQN learners use the book's settings (:func:`portdock.learn.presets.book_config`) with
 ``total_steps`` set to the budget (``--max-steps``, default 300 000) and ``eval_every``
 2 500; ``--set`` changes any other field for all of them (``--set hidden=256,256``). A run
 *counts* as near-optimal once its greedy policy has been near-optimal
-(:class:`portdock.evaluation.Scorer`: score >= 0.98 and docking probability >= 0.99 from
+(:class:`portdock.exact.evaluation.Scorer`: score >= 0.98 and docking probability >= 0.99 from
 every start) at 3 evaluations in a row (:func:`portdock.stats.steps_to_threshold`); the
 figures are those of the third. Every seed is trained alone, so its seconds are its own;
 then all seeds of ``--stacked`` are trained once more stacked in one
-:class:`portdock.dqn.DQN` object, to show what ``M`` seeds cost together against one::
+:class:`portdock.learn.dqn.DQN` object, to show what ``M`` seeds cost together against one::
 
     python benchmarks/convergence.py            # full run, about 15 minutes on 2 cores
     python benchmarks/convergence.py --quick    # smoke run, under 2 minutes
@@ -48,13 +48,15 @@ import numpy as np
 import torch
 
 import portdock
-from portdock import maps
+from portdock import world
 from portdock.bench import TimedScorer, censored_median, censored_summary, header, load
 from portdock.bench import table as report_table
 from portdock.bench import run_outcome as outcome
-from portdock.dqn import DQN, LARGE_PORT, DQNConfig, book_config
-from portdock.evaluation import CONSECUTIVE, Scorer  # CONSECUTIVE: 3 evaluations in a row
-from portdock.qlearning import QLearningConfig, train_q_learning
+from portdock.learn.dqn import DQN
+from portdock.learn.presets import LARGE_PORT, book_config
+from portdock.learn.config import DQNConfig
+from portdock.exact.evaluation import CONSECUTIVE, Scorer  # CONSECUTIVE: 3 evaluations in a row
+from portdock.learn.qlearning import QLearningConfig, train_q_learning
 
 WIND = "medium"
 
@@ -177,7 +179,7 @@ def main(argv=None) -> None:
     overrides = parse_overrides(args.set)
     torch.set_num_threads(args.threads)
 
-    env = portdock.PortDockingEnv(maps.bundled(), wind=WIND)
+    env = portdock.PortDockingEnv(world.bundled(), wind=WIND)
     model = env.model
     print(header())
     print(f"map     : {model.port_map.name} {model.shape[0]}x{model.shape[1]}, {len(model.water_states())} water "

@@ -1,8 +1,8 @@
-"""CPU milliseconds of one :meth:`portdock.dqn.DQN.collect` and one :meth:`~portdock.dqn.DQN.update`.
+"""CPU milliseconds of one :meth:`portdock.learn.dqn.DQN.collect` and one :meth:`~portdock.learn.dqn.DQN.update`.
 
-The book's settings (:func:`portdock.dqn.book_config`: MLP (64, 64), batch 64, 16 envs
+The book's settings (:func:`portdock.learn.presets.book_config`: MLP (64, 64), batch 64, 16 envs
 per learner, 2 updates per iteration), medium wind, for ``M`` learners stacked in one
-:class:`portdock.dqn.DQN`. Each learner first runs 11 000 env steps, so its replay
+:class:`portdock.learn.dqn.DQN`. Each learner first runs 11 000 env steps, so its replay
 memory (10 000) is full and wrapping; then ``--iters`` collects and ``--iters`` updates
 are timed by the process's CPU time (``time.process_time``, less sensitive than the
 wall clock to other programs on the cores), best of ``--repeats``::
@@ -25,8 +25,9 @@ import time
 import torch
 
 import portdock
-from portdock import maps
-from portdock.dqn import DQN, book_config
+from portdock import world
+from portdock.learn.dqn import DQN
+from portdock.learn.presets import book_config
 
 
 def costs(env, cfg, members: int, iters: int, repeats: int) -> tuple[float, float, float]:
@@ -61,7 +62,7 @@ def main(argv=None) -> None:
     parser.add_argument("--repeats", type=int, default=5, help="timed repeats, the best is shown (default 5)")
     args = parser.parse_args(argv)
     torch.set_num_threads(1)
-    port_map = maps.training_harbour() if args.port == "harbour" else maps.bundled()
+    port_map = world.training_harbour() if args.port == "harbour" else world.bundled()
     env = portdock.PortDockingEnv(port_map, wind="medium")
     changes = {"double": False, "prioritized": False} if args.plain else {}
     cfg = book_config(total_steps=100_000, **changes)

@@ -1,6 +1,6 @@
 """Throughput of the port world: single env, batched env, value iteration, exact evaluation.
 
-Everything runs on the bundled marina (``portdock.maps.bundled()``) under medium wind::
+Everything runs on the bundled marina (``portdock.world.ports.bundled()``) under medium wind::
 
     python benchmarks/env_throughput.py           # full run (about a minute)
     python benchmarks/env_throughput.py --quick   # short run (a few seconds)
@@ -23,7 +23,7 @@ import numpy as np
 import portdock
 from portdock import bench
 from portdock import BatchedPortEnv
-from portdock.planning import policy_statistics, value_iteration
+from portdock.exact.values import policy_statistics, value_iteration
 
 WIND = "medium"
 HORIZON = 400

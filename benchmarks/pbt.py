@@ -1,11 +1,11 @@
 """Population Based Training: what a population costs, and what it reaches against a grid.
 
-Two figures, on the training harbour (``portdock.maps.training_harbour()``) under medium
-wind with the book's settings (:func:`portdock.dqn.book_config`, ``--steps`` env steps
+Two figures, on the training harbour (``portdock.world.ports.training_harbour()``) under medium
+wind with the book's settings (:func:`portdock.learn.presets.book_config`, ``--steps`` env steps
 per member):
 
-1. **Cost.** Wall and CPU seconds of a ``--members`` population (:class:`portdock.pbt.PBT`,
-   all members in one batched :class:`portdock.dqn.DQN`) against one agent trained for
+1. **Cost.** Wall and CPU seconds of a ``--members`` population (:class:`portdock.learn.pbt.PBT`,
+   all members in one batched :class:`portdock.learn.dqn.DQN`) against one agent trained for
    the same number of env steps and gradient updates, after an untimed warm-up run; the
    fastest of ``--repeats`` runs of each is shown (one run can be slowed by the machine).
    The target: the population at most 3x one agent's wall time on these 2 cores.
@@ -15,7 +15,7 @@ per member):
    evenly in log over PBT's initial range, with the same members, steps and updates.
    A member is looked at at five late moments: the last four PBT rounds, *before*
    anything is copied, and the end of training; the grid after the same numbers of
-   updates (:func:`portdock.pbt.late_moments`). Its late score is the median of its five exact
+   updates (:func:`portdock.learn.pbt.late_moments`). Its late score is the median of its five exact
    scores (worse start: 1 optimal, 0 uniform-random); printed are the best, median and
    worst member and the share of (member, moment) pairs that are near-optimal (chapter 7
    uses the same measures).
@@ -39,9 +39,11 @@ import time
 import numpy as np
 import torch
 
-from portdock import PortDockingEnv, improved, maps
-from portdock.dqn import DQN, book_config
-from portdock.pbt import PBT, PBTConfig, late_moments
+from portdock import PortDockingEnv, world
+from portdock.learn import improved
+from portdock.learn.dqn import DQN
+from portdock.learn.presets import book_config
+from portdock.learn.pbt import PBT, PBTConfig, late_moments
 
 TARGET = 3.0  # the population's wall time over one agent's (the target set; not checked)
 ROUNDS = 4  # the late PBT rounds looked at, besides the end of training
@@ -63,7 +65,7 @@ def main(argv=None) -> None:
     parser.add_argument("--quick", action="store_true", help="4 members, 1 population, 4 000 steps")
     parser.add_argument("--port", choices=("harbour", "bundled"), default="harbour",
                         help="'bundled': the paper's task on the marina with the improved learner's settings "
-                             "(portdock.improved) instead of the book's on the training harbour")
+                             "(portdock.learn.improved) instead of the book's on the training harbour")
     parser.add_argument("--cost-only", action="store_true", help="print the cost figure only")
     args = parser.parse_args(argv)
     if args.quick:
@@ -74,7 +76,7 @@ def main(argv=None) -> None:
         config = improved.learner_config("improved", env.unwrapped.port_map, total_steps=args.steps)
         where = "the marina (the paper's task, the improved learner's settings)"
     else:
-        env = PortDockingEnv(maps.training_harbour(), wind="medium")
+        env = PortDockingEnv(world.training_harbour(), wind="medium")
         config = book_config(total_steps=args.steps)
         where = "training harbour"
     print(f"portdock PBT benchmark: {platform.processor() or platform.machine()}, {os.cpu_count()} cores, "

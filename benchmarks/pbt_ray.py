@@ -5,7 +5,7 @@ Two runs, each a command whose results file chapter 7 reads (with its provenance
 1. **Same population, two engines** (``--task harbour``, the default): ``--seeds``
    populations of ``--members`` on chapter 7's task (training harbour, medium wind,
    :func:`book_config`, ``--steps`` env steps per member, ranked by the exact score),
-   each trained by :class:`portdock.pbt.PBT` (all members in one process) and by
+   each trained by :class:`portdock.learn.pbt.PBT` (all members in one process) and by
    :func:`portdock.pbt_ray.run` (one Ray trial per member on a local instance with
    ``--num-cpus`` CPUs), the same seeds and initial rates. Printed side by side: the wall
    clock of each and their ratio, and the best and worst member's late score (the median
@@ -40,10 +40,10 @@ import numpy as np
 import torch
 
 ROOT = Path(__file__).resolve().parents[1]
-from portdock import PortDockingEnv, maps, pbt_ray
-from portdock.checkpoint import atomic_write_text
-from portdock.dqn import book_config, large_port_config
-from portdock.pbt import PBT, PBTConfig, late_moments
+from portdock import PortDockingEnv, world, pbt_ray
+from portdock.learn.checkpoint import atomic_write_text
+from portdock.learn.presets import book_config, large_port_config
+from portdock.learn.pbt import PBT, PBTConfig, late_moments
 from portdock.provenance import provenance as portdock_provenance
 
 ROUNDS = 4  # late rounds looked at, besides the end of training (as chapter 7)
@@ -96,10 +96,10 @@ def main(argv=None) -> None:
         parser.exit(2, f"{parser.prog}: error: {err}\n")
     torch.set_num_threads(1)
     if marina:
-        env = PortDockingEnv(maps.bundled(), wind="medium")
+        env = PortDockingEnv(world.bundled(), wind="medium")
         config = large_port_config(total_steps=steps, buffer_size=min(steps, 100_000))
     else:
-        env = PortDockingEnv(maps.training_harbour(), wind="medium")
+        env = PortDockingEnv(world.training_harbour(), wind="medium")
         config = book_config(total_steps=steps)
     if not args.address:
         pbt_ray.use_loopback()

@@ -3,12 +3,12 @@
 The setting of the paper's Table II: a full buffer of 10 000 transitions, minibatch 32,
 alpha = beta = 0.5; observations of 52 float32 features. Compared are
 
-- ``portdock.replay.PrioritizedReplayBuffer`` (sum tree, ``O(log N)`` per draw),
+- ``portdock.learn.prioritized.PrioritizedReplayBuffer`` (sum tree, ``O(log N)`` per draw),
 - a naive ``O(N)`` sampler that recomputes ``P(i)`` over all priorities on every call and
   draws with ``numpy.random.Generator.choice(p=...)``,
 - torchrl's ``PrioritizedReplayBuffer``, when torchrl imports and its C++ sum tree loads
   (it is not a dependency: see ``requirements-bench.txt``),
-- and, for scale, the uniform ``portdock.replay.ReplayBuffer``::
+- and, for scale, the uniform ``portdock.learn.replay.ReplayBuffer``::
 
     python benchmarks/replay.py           # full run (about half a minute)
     python benchmarks/replay.py --quick   # short run (a few seconds)
@@ -29,7 +29,8 @@ import time
 import numpy as np
 
 from portdock.bench import best_of, header, table
-from portdock.replay import PrioritizedReplayBuffer, ReplayBuffer
+from portdock.learn.prioritized import PrioritizedReplayBuffer
+from portdock.learn.replay import ReplayBuffer
 
 CAPACITY, BATCH, N_FEATURES, ALPHA, BETA, EPS = 10_000, 32, 52, 0.5, 0.5, 1e-3
 TARGET = 20_000  # calls/s (sample + update) of ours, on 2 cores (not checked)

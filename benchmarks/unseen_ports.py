@@ -1,13 +1,13 @@
 """The improved learner with the command line's defaults on ports nobody tuned it for.
 
-Generated ports (:func:`portdock.maps.generate`) from seeds never used while tuning
+Generated ports (:func:`portdock.world.generator.generate`) from seeds never used while tuning
 (10 000 and up), of three sizes from the smallest the generator draws to the marina's:
 20 x 28, 32 x 45 and 50 x 70 cells. Each port gets the paper's task
-(:func:`portdock.improved.paper_task`: medium wind with zones from ``wind_seed=0``, the
+(:func:`portdock.learn.improved.paper_task`: medium wind with zones from ``wind_seed=0``, the
 rule's expansion depth, collision -50) and the improved learner exactly as
 ``python -m portdock plan --learner improved`` trains it: one population of 10 members,
 trained until its best member counts as near-optimal on the exact score (3 evaluations in
-a row), up to the port's budget (:func:`portdock.improved.default_budget`, which grows with
+a row), up to the port's budget (:func:`portdock.learn.improved.default_budget`, which grows with
 the water cells). Printed per port: water cells, whether it got there, env steps per
 member, seconds, the best member's final worst-start score and the *gamma-optimum*: the exact
 score of the optimum of the learner's own discounted objective (gamma = 0.99), the most a
@@ -31,9 +31,10 @@ from pathlib import Path
 import numpy as np
 import torch
 
-from portdock import improved, maps, planning, stats
-from portdock.evaluation import Scorer
-from portdock.checkpoint import atomic_write_text, task_fingerprint
+from portdock import world, exact, stats
+from portdock.learn import improved
+from portdock.exact.evaluation import Scorer
+from portdock.learn.checkpoint import atomic_write_text, task_fingerprint
 from portdock.provenance import provenance
 
 SIZES = [(20, 28), (32, 45), (50, 70)]
@@ -71,7 +72,7 @@ def main(argv=None) -> int:
     for seed, h, w in port_list(args.ports):
         name = f"generated-{seed}"
         if name not in data["ports"]:
-            pm = maps.generate(seed, h, w)
+            pm = world.generate(seed, h, w)
             env = improved.paper_task(pm)
             t0 = time.perf_counter()
             trained = improved.train(env, "improved", [0], stop="best", progress=False)
@@ -88,9 +89,9 @@ def main(argv=None) -> int:
         r = data["ports"][name]
         # what the learner can reach at best: the exact score of the optimum of its own, discounted
         # objective (gamma of the config); below 0.98 no learner with that gamma can count
-        env = improved.paper_task(maps.generate(seed, h, w))
+        env = improved.paper_task(world.generate(seed, h, w))
         gamma = improved.learner_config("improved").gamma
-        best = Scorer(env.unwrapped, horizon=400)(planning.q_value_iteration(env.unwrapped, gamma).argmax(axis=1))
+        best = Scorer(env.unwrapped, horizon=400)(exact.q_value_iteration(env.unwrapped, gamma).argmax(axis=1))
         print(f"{name:>14s} {h:>3d}x{w:<3d} {r['water']:6d} {r['budget']:7d} {str(r['reached']):>8s} "
               f"{(r['steps'] or 0):8d} {r['seconds']:8.1f} {r['worst_score']:11.3f} {best.score.min():13.3f}",
               flush=True)

@@ -1,8 +1,8 @@
 """Stable-Baselines3's DQN against ours, side by side: env steps per second and time to near-optimal.
 
-Both learn the same task the same way (the book's settings, :func:`portdock.dqn.book_config`):
+Both learn the same task the same way (the book's settings, :func:`portdock.learn.presets.book_config`):
 
-- the same MLP on the same state features (``portdock.networks.state_features``,
+- the same MLP on the same state features (``portdock.learn.networks.state_features``,
   ``"fourier"``), hidden sizes ``hidden``, ReLU, Adam at 1e-3, Huber loss, gradient norm
   clipped at 10, gamma 0.99;
 - 16 episodes side by side, 2 gradient steps of a batch of 64 after each step of the
@@ -16,13 +16,13 @@ Both learn the same task the same way (the book's settings, :func:`portdock.dqn.
   :class:`portdock.PortDockingEnv`;
 - the same score: every ``--eval-every`` env steps the greedy policy (the argmax of the
   network over every state's features) is scored exactly by
-  :class:`portdock.evaluation.Scorer` on the unshaped env from the map's own starts; a run
+  :class:`portdock.exact.evaluation.Scorer` on the unshaped env from the map's own starts; a run
   counts as near-optimal at the third near-optimal evaluation in a row, and stops there.
 
 SB3's DQN is plain DQN (uniform replay, eq. (3) target), so the like-for-like row is ours
 with ``double=False, prioritized=False``; ours with Double DQN + PER (the book's default)
 is shown too, and finally each of the two with all seeds stacked in one
-:class:`portdock.dqn.DQN` (one batched network call per step for every seed; it stops
+:class:`portdock.learn.dqn.DQN` (one batched network call per step for every seed; it stops
 once every seed counts), against SB3 training the same seeds one after another. Seconds are ``train s`` (collecting and learning; evaluations excluded),
 ``wall s`` (evaluations included) and ``CPU s`` (the process's CPU time, less sensitive to
 other programs on the cores). Torch runs on ``--threads`` threads for both (default 1).
@@ -52,13 +52,15 @@ import numpy as np
 import torch
 
 import portdock
-from portdock import maps, stats
+from portdock import world, stats
 from portdock.bench import TimedScorer, censored_median, censored_summary, header, load
 from portdock.bench import table as table_text
 from portdock.bench import run_outcome as outcome
-from portdock.dqn import DQN, book_config, chart_potential, distance_potential
-from portdock.evaluation import CONSECUTIVE, Scorer
-from portdock.networks import state_features
+from portdock.learn.dqn import DQN
+from portdock.learn.presets import book_config
+from portdock.learn.shaping import chart_potential, distance_potential
+from portdock.exact.evaluation import CONSECUTIVE, Scorer
+from portdock.learn.networks import state_features
 
 
 WIND = "medium"
@@ -83,7 +85,7 @@ class ShapedPortEnv(gym.Wrapper):
 
     Wraps a :class:`portdock.PortDockingEnv` with ``observation="index"``. Observations
     are ``features[state]``; the reward is the env's plus ``gamma Phi(s') - Phi(s)``, with
-    ``Phi(s') = 0`` after termination (as :meth:`portdock.dqn.DQN.collect`); each episode
+    ``Phi(s') = 0`` after termination (as :meth:`portdock.learn.dqn.DQN.collect`); each episode
     starts on a uniformly random state of ``starts``. Put a ``TimeLimit`` outside it.
     """
 
@@ -110,7 +112,7 @@ class ShapedPortEnv(gym.Wrapper):
 
 
 def make_env(port: str):
-    port_map = maps.training_harbour() if port == "harbour" else maps.bundled()
+    port_map = world.training_harbour() if port == "harbour" else world.bundled()
     return portdock.PortDockingEnv(port_map, wind=WIND)
 
 

@@ -16,8 +16,8 @@ The package behind the book, shaped like it:
   :mod:`portdock.results`, :mod:`portdock.cache`,
   :mod:`portdock.provenance`, :mod:`portdock.bench`, :mod:`portdock.threads`.
 
-The earlier module names (``portdock.maps``, ``portdock.planning``, ``portdock.dqn``,
-``portdock.replay``, ...) are the same module objects as their new homes.
+Each module has one name, its home in a subpackage; each subpackage's ``__init__`` gathers
+the names a reader imports (``from portdock.world import bundled``).
 
 numpy's BLAS and torch run on one thread unless ``PORTDOCK_THREADS`` (or
 ``OMP_NUM_THREADS``) asks for more: see :mod:`portdock.threads`.
@@ -32,12 +32,10 @@ _threads.configure()
 import gymnasium as _gym  # noqa: E402
 
 from .world.env import DEFAULT_MAX_EPISODE_STEPS, ENV_ID, PortDockingEnv  # noqa: E402
-from .world.maps import NoWaterRouteError, PortMap, PortMapError  # noqa: E402
+from .world.portmap import NoWaterRouteError, PortMap, PortMapError  # noqa: E402
 from .world.model import PortModel, Rewards  # noqa: E402
 from .world.vector import BatchedPortEnv  # noqa: E402
 from .world.wind import WindField  # noqa: E402
-# the world's modules under their first names too (portdock.maps is portdock.world.maps)
-from . import env, expansion, imaging, maps, model, vector, wind  # noqa: E402,F401
 
 __all__ = [
     "PortMap",

@@ -5,7 +5,7 @@ not each other:
 
 - :func:`header`: the lines that say which machine and software measured the figures;
 - :func:`best_of`: wall and CPU seconds of the fastest of some calls, after a warm-up;
-- :class:`TimedScorer`: a :class:`portdock.evaluation.Scorer` that notes the clock at
+- :class:`TimedScorer`: a :class:`portdock.exact.evaluation.Scorer` that notes the clock at
   every evaluation, passed to ``DQN(..., scorer=...)`` or ``train_q_learning(...,
   scorer=...)`` so that training scores its policies on its own path (one batched
   ``many`` call) while the benchmark times it;
@@ -109,7 +109,7 @@ def run_outcome(steps, updates, scores, hits, marks, train_seconds, end_step) ->
     ``scores`` are the exact scores per start, ``hits`` the near-optimal flags, ``marks``
     :class:`TimedScorer` marks, ``train_seconds`` the training clock at each evaluation.
     The run's best evaluation is the one with the best worst start (ties: the better
-    mean); where it counts as near-optimal (:func:`portdock.evaluation.first_near_optimal`)
+    mean); where it counts as near-optimal (:func:`portdock.exact.evaluation.first_near_optimal`)
     also its step, updates and the clocks at that moment.
     """
     from .exact.evaluation import CONSECUTIVE, first_near_optimal

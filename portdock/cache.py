@@ -2,19 +2,19 @@
 
 Chapters that need the same trained learner (the improved Double DQN on the marina, say,
 for the convergence figures, Fig. 5 and the final routes) call
-:func:`portdock.improved.train_cached`, which looks here first. An entry is keyed by
+:func:`portdock.learn.improved.train_cached`, which looks here first. An entry is keyed by
 everything that decides the result:
 
-- the task (:func:`portdock.checkpoint.task_fingerprint`: map, wind zones, expansion,
+- the task (:func:`portdock.learn.checkpoint.task_fingerprint`: map, wind zones, expansion,
   rewards),
-- the learner and its settings (:class:`portdock.dqn.DQNConfig`, and for a population its
-  :class:`portdock.pbt.PBTConfig`),
+- the learner and its settings (:class:`portdock.learn.config.DQNConfig`, and for a population its
+  :class:`portdock.learn.pbt.PBTConfig`),
 - the seeds and the budget,
 - the learning code (:func:`portdock.provenance.source_hash`),
 
 so a change to any of them is a different entry, never a stale one. An entry holds the
 learners' greedy policies, their histories and their exact scores; it is written
-atomically (:func:`portdock.checkpoint.save`) and loaded with ``weights_only=True``. A
+atomically (:func:`portdock.learn.checkpoint.save`) and loaded with ``weights_only=True``. A
 loaded entry is scored again exactly before use: an unreadable entry, one whose key does
 not match, or one whose policies no longer score what they scored when stored, is
 retrained with a warning, never used silently.

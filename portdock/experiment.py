@@ -1,6 +1,6 @@
 """The paper's convergence experiment as a resumable command that writes one results file.
 
-DQN, Double DQN, Double DQN + PER and the improved learner (:mod:`portdock.improved`)
+DQN, Double DQN, Double DQN + PER and the improved learner (:mod:`portdock.learn.improved`)
 train on the same task with the same env steps per learner (member); every run's exact
 evaluations are kept. It is too long for a book build on two cores, so it runs as::
 
@@ -11,7 +11,7 @@ evaluations are kept. It is too long for a book build on two cores, so it runs a
 and writes ``results/paper_experiment.json`` (``--out``): every run's history, the spec
 (task, settings, seeds), and its provenance (:func:`portdock.provenance.provenance`: the
 exact command, the commit, the learning code's hash, the machine) with the seconds. The
-work is split into *units* (one stacked :class:`portdock.dqn.DQN` of all seeds of an arm,
+work is split into *units* (one stacked :class:`portdock.learn.dqn.DQN` of all seeds of an arm,
 or one PBT population); a unit in progress is checkpointed every ``--checkpoint-every``
 env steps, and a finished unit is written into the results file at once, so an
 interrupted experiment resumes where it stopped and loses at most one checkpoint
@@ -38,11 +38,9 @@ import numpy as np
 
 from .learn import improved
 from .learn.checkpoint import atomic_write_text, task_fingerprint
-from .results import (DEFAULT_OUT, FORMAT, ResultsError, arm_histories, format_summary, load_results,
-                      read_results_file, summarize)
+from .results import (DEFAULT_OUT, FORMAT, ResultsError, format_summary, read_results_file, summarize)
 
-__all__ = ["ExperimentSpec", "run_experiment", "load_results", "summarize", "ResultsError", "main", "DEFAULT_OUT",
-           "return_curve", "units_of", "arm_histories", "format_summary", "FORMAT"]
+__all__ = ["ExperimentSpec", "run_experiment", "main", "return_curve", "units_of"]
 
 @dataclasses.dataclass(frozen=True)
 class ExperimentSpec:
@@ -55,7 +53,7 @@ class ExperimentSpec:
     members: int = 10
     """members per population"""
     budget: int | None = None
-    """env steps per learner (member); None: :func:`portdock.improved.default_budget`"""
+    """env steps per learner (member); None: :func:`portdock.learn.improved.default_budget`"""
     arms: tuple = tuple(improved.LEARNERS)
     """which arms to run"""
     port: str = "bundled"
@@ -84,11 +82,10 @@ class ExperimentSpec:
 
     def env(self):
         """The task."""
-        from .world import maps
-
+        from .world.ports import bundled, training_harbour
         if self.port not in ("bundled", "training"):
             raise ValueError(f"port must be 'bundled' or 'training', got {self.port!r}")
-        pm = maps.bundled() if self.port == "bundled" else maps.training_harbour()
+        pm = bundled() if self.port == "bundled" else training_harbour()
         return improved.paper_task(pm, wind=self.wind, wind_seed=self.wind_seed, collision=self.collision)
 
     def config(self, arm: str, port_map):

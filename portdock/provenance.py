@@ -6,12 +6,14 @@ file records :func:`provenance`; a test compares the recorded :func:`source_hash
 package's current one, so a result computed by older learning code cannot stay in the
 book unnoticed.
 
-:data:`LEARNING_MODULES` are the modules that decide what a learner does on a given task
-(its algorithm, networks, replay, schedules, batched environment and exact scoring); their
+:data:`LEARNING_MODULES` are the modules that decide what a result says about a task: the
+learner (its algorithm, networks, replay, schedules), the dynamics, wind and expansion it
+learns in, the exact planner and scorer that give the optimum, and the analysis that turns
+histories into verdicts (``stats``, ``results``); their
 code is hashed without its documentation (docstrings, comments, Table II's notes), so that
 rewording a docstring does not make a result stale. The
 task itself (map, wind zones, expansion, rewards) is pinned separately by
-:func:`portdock.checkpoint.task_fingerprint`, which results files also record.
+:func:`portdock.learn.checkpoint.task_fingerprint`, which results files also record.
 
 Introduced in chapter 8, *The improved learner on the marina*.
 """
@@ -30,9 +32,11 @@ from pathlib import Path
 __all__ = ["LEARNING_MODULES", "source_hash", "git_commit", "machine", "provenance", "restamp"]
 
 #: The package modules whose code the :func:`source_hash` covers.
-LEARNING_MODULES = ("learn/dqn", "learn/config", "learn/presets", "learn/shaping", "learn/starts", "learn/agent", "learn/loop",
+LEARNING_MODULES = ("learn/config", "learn/presets", "learn/shaping", "learn/starts", "learn/dqn", "learn/loop",
                     "learn/state", "learn/pbt", "learn/improved", "learn/schedules", "learn/networks",
-                    "learn/optimizer", "learn/replay", "learn/prioritized", "learn/sumtree", "learn/stacked_replay", "world/vector", "world/env", "exact/evaluation")
+                    "learn/optimizer", "learn/replay", "learn/prioritized", "learn/sumtree", "world/model", "world/wind", "world/expansion", "world/vector",
+                    "world/env", "exact/paths", "exact/values", "exact/cost", "exact/evaluation", "stats/runs",
+                    "stats/arms", "results")
 
 _PACKAGE = Path(__file__).resolve().parent
 

@@ -24,9 +24,13 @@ from typing import NamedTuple
 
 import numpy as np
 
-from . import planning, plotting
-from .env import PortDockingEnv
-from .model import Rewards
+from . import plotting
+
+from .exact.values import PolicyStats, policy_statistics, value_iteration
+
+from .exact.paths import nominal_path, rollout
+from .world.env import PortDockingEnv
+from .world.model import Rewards
 
 __all__ = ["voyages", "collision_share", "draw_voyages", "Plan", "exact_plan", "draw_chart", "draw_plan"]
 
@@ -34,14 +38,14 @@ __all__ = ["voyages", "collision_share", "draw_voyages", "Plan", "exact_plan", "
 def voyages(policy, env, start, n: int, seed: int = 0) -> list[tuple[list[tuple[int, int]], str]]:
     """``n`` sampled voyages of a deterministic ``policy`` from ``start``: ``(cells, event)`` each.
 
-    Voyage ``i`` samples the wind with seed ``seed + i`` (:func:`portdock.planning.rollout`),
+    Voyage ``i`` samples the wind with seed ``seed + i`` (:func:`portdock.exact.paths.rollout`),
     so the same arguments give the same voyages.
     """
     if isinstance(n, bool) or not isinstance(n, (int, np.integer)) or n < 1:
         raise ValueError(f"n must be a positive number of voyages, got {n!r}")
     trips = []
     for i in range(int(n)):
-        cells, _, event = planning.rollout(env, policy, start=start, seed=seed + i)
+        cells, _, event = rollout(env, policy, start=start, seed=seed + i)
         trips.append((cells, event))
     return trips
 
@@ -80,7 +84,7 @@ class Plan(NamedTuple):
     """the optimal deterministic policy, one action per state"""
     paths: list
     """its nominal path from each of the map's starts"""
-    outcome: planning.PolicyStats
+    outcome: PolicyStats
     """its exact returns, docking and collision probabilities and steps per start, sailing in
     the same wind without expansion (the dynamics alone decide success and collision)"""
     seconds: float
@@ -98,9 +102,9 @@ def exact_plan(port_map, level, direction=None, depth: int = 0, rewards: Rewards
     t0 = time.perf_counter()
     wind = dict(wind=level, wind_direction=direction, wind_seed=wind_seed)
     env = PortDockingEnv(port_map, expansion_depth=depth, rewards=rewards or Rewards(), **wind)
-    policy = planning.value_iteration(env, gamma)[1]
-    paths = [planning.nominal_path(env, policy, s) for s in port_map.starts]
-    outcome = planning.policy_statistics(PortDockingEnv(port_map, **wind), policy)
+    policy = value_iteration(env, gamma)[1]
+    paths = [nominal_path(env, policy, s) for s in port_map.starts]
+    outcome = policy_statistics(PortDockingEnv(port_map, **wind), policy)
     return Plan(level, direction, env, policy, paths, outcome, time.perf_counter() - t0)
 
 

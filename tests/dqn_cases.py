@@ -3,8 +3,8 @@
 import torch
 
 from portdock import PortDockingEnv, PortMap
-from portdock.dqn import DQNConfig
-from portdock.networks import StackedQNetwork
+from portdock.learn.config import DQNConfig
+from portdock.learn.networks import StackedQNetwork
 
 SMALL = PortMap.from_ascii(
     """

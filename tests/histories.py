@@ -4,7 +4,7 @@
 histories of a few seconds of tabular Q-learning, DQN, Double DQN (with a tabulated and
 an untabulated target network, and without one), Double DQN + PER with the ε of eq. (7),
 a small Population Based Training population of the improved learner (in process, no
-Ray) and the same through :func:`portdock.improved.train`, all on the training harbour,
+Ray) and the same through :func:`portdock.learn.improved.train`, all on the training harbour,
 together with :func:`fingerprint` of the machine and the numpy/torch builds. The test
 ``tests/test_same_history.py`` runs the same cases with the package as it is and compares.
 
@@ -85,14 +85,15 @@ def cases() -> dict:
 
     import torch
 
-    from portdock import PortDockingEnv, maps
-    from portdock.dqn import DQN, book_config
-    from portdock.improved import improved_pbt, learner_config, train
-    from portdock.pbt import PBT
-    from portdock.qlearning import QLearningConfig, train_q_learning
+    from portdock import PortDockingEnv, world
+    from portdock.learn.dqn import DQN
+    from portdock.learn.presets import book_config
+    from portdock.learn.improved import improved_pbt, learner_config, train
+    from portdock.learn.pbt import PBT
+    from portdock.learn.qlearning import QLearningConfig, train_q_learning
 
     torch.set_num_threads(1)
-    env = PortDockingEnv(maps.training_harbour(), wind="medium", wind_seed=1)
+    env = PortDockingEnv(world.training_harbour(), wind="medium", wind_seed=1)
     out = {}
 
     q, hist = train_q_learning(env, QLearningConfig(n_envs=8, total_steps=24_000, eval_every=4_000), seed=3,

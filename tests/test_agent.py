@@ -1,4 +1,4 @@
-"""portdock.learn.agent: DQN's targets (eqs. 2-4), stacked learners, seeding, advice; q_table."""
+"""portdock.learn.dqn: DQN's targets (eqs. 2-4), stacked learners, seeding, advice; q_table."""
 
 import dataclasses
 
@@ -6,10 +6,13 @@ import numpy as np
 import pytest
 import torch
 
-from portdock import PortDockingEnv, maps, planning
-from portdock.dqn import DQN, book_config, first_near_optimal
+from portdock import PortDockingEnv, world, exact
+from portdock.learn.dqn import DQN
+from portdock.learn.presets import book_config
+from portdock.exact.evaluation import first_near_optimal
 from portdock.learn import q_table
-from portdock.networks import StackedAdam, StackedQNetwork
+from portdock.learn.optimizer import StackedAdam
+from portdock.learn.networks import StackedQNetwork
 
 from dqn_cases import clip_grad_norm_per_member, set_constant_q, small_env, strip_timing, TINY
 from torch_reference import torch_q_values
@@ -20,7 +23,7 @@ FEW = dict(total_steps=64, n_envs=2, hidden=(8,), learning_starts=0, eval_every=
 
 @pytest.fixture(scope="module")
 def env():
-    return PortDockingEnv(maps.training_harbour(), wind="low")
+    return PortDockingEnv(world.training_harbour(), wind="low")
 
 
 def test_q_table_adds_the_state_potential_back(env):
@@ -42,7 +45,7 @@ def test_q_table_adds_the_action_value_advice(env):
 
 
 def test_q_table_of_a_population_a_tabular_table_and_refusals(env):
-    from portdock.pbt import PBT, PBTConfig
+    from portdock.learn.pbt import PBT, PBTConfig
 
     pop = PBT(env, book_config(**FEW), PBTConfig(members=2, interval=10, seed=1))
     np.testing.assert_array_equal(q_table(pop), q_table(pop.agent))
@@ -50,7 +53,7 @@ def test_q_table_of_a_population_a_tabular_table_and_refusals(env):
     np.testing.assert_array_equal(q_table(table, env), table)
     with pytest.raises(ValueError, match="states, actions"):
         q_table(table[:-1], env)
-    other = PortDockingEnv(maps.training_harbour(), wind="high")
+    other = PortDockingEnv(world.training_harbour(), wind="high")
     with pytest.raises(ValueError, match="another task"):
         q_table(pop.agent, other)
     with pytest.raises(TypeError, match="q_table needs a DQN"):
@@ -143,7 +146,7 @@ def test_a_short_real_run_solves_a_small_map_exactly():
     agent = DQN(env, cfg, seeds=[0])
     history = agent.run(progress=False)[0]
     policy = agent.greedy_policies()[0]
-    g = planning.evaluate_policy(env, policy, gamma=1.0)
+    g = exact.evaluate_policy(env, policy, gamma=1.0)
     np.testing.assert_allclose(g, agent.scorer.g_star, atol=1e-9)
     assert first_near_optimal(history) is not None
 
@@ -182,7 +185,7 @@ def test_start_share_puts_that_share_of_training_episodes_at_the_maps_starts():
 
 def test_a_given_scorer_is_the_one_that_scores_the_history():
     """DQN(..., scorer=) replaces the default Scorer: a plain function of one policy is called once per learner."""
-    from portdock.evaluation import Scorer
+    from portdock.exact.evaluation import Scorer
 
     env = small_env()
     real = Scorer(env.unwrapped, horizon=TINY.max_episode_steps)

@@ -124,7 +124,7 @@ def _unsafe_pickle(s: Setup):
     import torch
 
     run = Path(s.run())
-    torch.save({"kind": "portdock.dqn", "weights": np.zeros(3)}, run / "agent.pt")  # a numpy array: not safe
+    torch.save({"kind": "portdock.learn.dqn", "weights": np.zeros(3)}, run / "agent.pt")  # a numpy array: not safe
     return _resume(s, "--steps", "5000")
 
 
@@ -318,14 +318,15 @@ def trained(tmp_path_factory):
 @pytest.fixture
 def nothing_expensive(monkeypatch):
     """Exact planning and building a learner fail the test if they run."""
-    from portdock import dqn, planning
+    from portdock.exact import values
+    from portdock.learn.dqn import DQN
 
     def refuse(*args, **kwargs):
         raise AssertionError("expensive work started before the input was checked")
 
-    monkeypatch.setattr(planning, "q_value_iteration", refuse)
-    monkeypatch.setattr(dqn.DQN, "__init__", refuse)
-    monkeypatch.setattr(dqn.DQN, "load", refuse)
+    monkeypatch.setattr(values, "q_value_iteration", refuse)
+    monkeypatch.setattr(DQN, "__init__", refuse)
+    monkeypatch.setattr(DQN, "load", refuse)
 
 
 @pytest.mark.parametrize("bad", CASES, ids=[c.id for c in CASES])
@@ -414,50 +415,50 @@ def test_the_snake_puts_the_berth_that_far(tmp_path):
 
 # -- size limits and progress --------------------------------------------------------------
 def test_exact_planning_cost_follows_the_grid():
-    from portdock import PortMap, planning
+    from portdock import PortMap, exact
 
-    small = planning.exact_planning_cost((100, 100))
-    large = planning.exact_planning_cost((200, 200))
+    small = exact.exact_planning_cost((100, 100))
+    large = exact.exact_planning_cost((200, 200))
     assert small.cells == 10_000 and large.cells == 40_000
     assert large.bytes == 4 * small.bytes
     assert large.sweeps == 400 + 100 and small.sweeps == 200 + 100  # rows + cols + 100
     corridor = PortMap.from_ascii("S" + "." * 98 + "G")
-    assert planning.exact_planning_cost(corridor).sweeps == 99 + 100  # the route's length, not the grid's
-    assert planning.exact_planning_cost(corridor).seconds == pytest.approx(
-        planning.SWEEP_SECONDS_PER_STATE * 100 * 199)
+    assert exact.exact_planning_cost(corridor).sweeps == 99 + 100  # the route's length, not the grid's
+    assert exact.exact_planning_cost(corridor).seconds == pytest.approx(
+        exact.SWEEP_SECONDS_PER_STATE * 100 * 199)
 
 
 def test_the_estimated_sweeps_bound_the_real_ones():
     """Value iteration converges within the estimated number of sweeps (so the estimate
     of its time is not optimistic), on open water and behind a breakwater, in calm and wind."""
-    from portdock import PortDockingEnv, PortMap, planning
+    from portdock import PortDockingEnv, PortMap, exact
 
     land = np.zeros((30, 30), bool)
     land[10, :20] = True
     land[20, 10:] = True
     pm = PortMap.from_array(land, [(29, 0)], (0, 29))
-    estimate = planning.exact_planning_cost(pm).sweeps
+    estimate = exact.exact_planning_cost(pm).sweeps
     for wind in ("none", "high"):
         env = PortDockingEnv(pm, wind=wind, expansion_depth=1)
-        planning.q_value_iteration(env, 1.0, max_iter=estimate)  # raises if it needs more
+        exact.q_value_iteration(env, 1.0, max_iter=estimate)  # raises if it needs more
         with pytest.raises(RuntimeError, match="did not converge"):
-            planning.q_value_iteration(env, 1.0, max_iter=estimate // 4)
+            exact.q_value_iteration(env, 1.0, max_iter=estimate // 4)
 
 
 def test_a_long_value_iteration_shows_a_progress_bar(monkeypatch, capsys):
-    from portdock import PortDockingEnv, maps, planning
+    from portdock import PortDockingEnv, world, exact
 
-    env = PortDockingEnv(maps.training_harbour(), wind="medium")
+    env = PortDockingEnv(world.training_harbour(), wind="medium")
     from portdock.exact import cost
 
     monkeypatch.setattr(cost, "PROGRESS_DELAY", 0.0)  # as if each solve took long
-    with planning.progress_bars(True):  # as the command line asks, unless --no-progress
-        want = planning.q_value_iteration(env, 0.99)
+    with exact.progress_bars(True):  # as the command line asks, unless --no-progress
+        want = exact.q_value_iteration(env, 0.99)
     assert "value iteration (12 x 18 grid)" in capsys.readouterr().err
-    quiet = planning.q_value_iteration(env, 0.99)  # by default only a terminal gets bars (not a notebook)
+    quiet = exact.q_value_iteration(env, 0.99)  # by default only a terminal gets bars (not a notebook)
     assert capsys.readouterr().err == ""
-    with planning.progress_bars(False):
-        got = planning.q_value_iteration(env, 0.99)
+    with exact.progress_bars(False):
+        got = exact.q_value_iteration(env, 0.99)
     assert capsys.readouterr().err == ""
     np.testing.assert_array_equal(got, want)  # the same arithmetic, with or without a bar
     np.testing.assert_array_equal(quiet, want)
@@ -505,10 +506,10 @@ def test_ctrl_c_saves_the_run_and_says_how_to_resume(tmp_path):
     assert record["status"] == "interrupted" and 1000 <= record["env_steps"] < 5_000_000
     assert json.loads((tmp_path / "summary.json").read_text()) == record
     assert "--resume" in record["resume"] and str(run) in record["resume"]
-    from portdock import PortDockingEnv, maps
-    from portdock.dqn import DQN
+    from portdock import PortDockingEnv, world
+    from portdock.learn.dqn import DQN
 
-    agent = DQN.load(run / "agent.pt", PortDockingEnv(maps.training_harbour(), wind="medium"))
+    agent = DQN.load(run / "agent.pt", PortDockingEnv(world.training_harbour(), wind="medium"))
     assert agent.step == record["env_steps"]  # saved where it stopped, not at an earlier checkpoint
     # the printed command continues it (here with a nearer budget)
     assert run_main(["train", "--map", "training", "--no-progress", "--config", str(config), "--checkpoint-dir",
@@ -593,7 +594,7 @@ def _time_cases() -> None:  # pragma: no cover - a script, not a test
 
     env = {**os.environ, "OMP_NUM_THREADS": "1"}
     for what, code in (("python -c 'import portdock'", "import portdock"),
-                       ("python -c 'import portdock.dqn' (loads torch)", "import portdock.dqn")):
+                       ("python -c 'import portdock.learn.dqn' (loads torch)", "import portdock.learn.dqn")):
         t0, c0 = time.perf_counter(), cpu()
         subprocess.run([sys.executable, "-c", code], env=env, check=True)
         print(f"{'baseline: ' + what:52s} {time.perf_counter() - t0:5.2f} s  cpu {cpu() - c0:5.2f} s", flush=True)

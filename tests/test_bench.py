@@ -5,8 +5,8 @@ import math
 import numpy as np
 import pytest
 
-from portdock import bench, maps, PortDockingEnv
-from portdock.evaluation import Scorer
+from portdock import bench, world, PortDockingEnv
+from portdock.exact.evaluation import Scorer
 
 
 def test_best_of_calls_once_more_for_the_warm_up_and_keeps_the_fastest():
@@ -36,7 +36,7 @@ def test_table_aligns_numbers_right_and_text_left():
 
 
 def test_timed_scorer_scores_like_the_scorer_and_marks_each_policy():
-    env = PortDockingEnv(maps.training_harbour(), wind="low")
+    env = PortDockingEnv(world.training_harbour(), wind="low")
     scorer = Scorer(env)
     timed = bench.TimedScorer(scorer)
     policies = np.zeros((3, env.model.n_states), dtype=np.int64)

@@ -12,8 +12,8 @@ import numpy as np
 import pytest
 import torch
 
-from portdock import checkpoint
-from portdock.checkpoint import CheckpointError
+from portdock.learn import checkpoint
+from portdock.learn.checkpoint import CheckpointError
 
 
 def _dead_pid() -> int:
@@ -52,7 +52,7 @@ def test_a_save_killed_half_way_leaves_the_old_file_and_its_leftover_goes_next_t
     # a writer that stops half-way through its temporary file, until it is killed
     child = textwrap.dedent(f"""
         import time
-        from portdock import checkpoint
+        from portdock.learn import checkpoint
         def write(f):
             f.write(b"half a checkpoint")
             f.flush()

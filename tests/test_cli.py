@@ -62,7 +62,7 @@ def test_a_run_stopped_once_near_optimal_plans_with_the_policy_that_counted(tmp_
 
 
 def test_plan_refuses_a_figure_name_it_cannot_write_before_training(tmp_path, capsys, monkeypatch):
-    from portdock.dqn import DQN
+    from portdock.learn.dqn import DQN
 
     def no_training(*args, **kwargs):
         raise AssertionError("trained before the --out name was checked")
@@ -113,16 +113,16 @@ def test_the_warning_names_the_episode_limit_when_it_is_the_cause(capsys):
     warning says so and names the flag."""
     from conftest import serpentine
 
-    from portdock import PortDockingEnv, PortMap, planning
+    from portdock import PortDockingEnv, PortMap, exact
     from portdock.cli import warn_if_the_optimum_does_not_dock as _warn_if_the_optimum_does_not_dock
-    from portdock.evaluation import Scorer
+    from portdock.exact.evaluation import Scorer
 
     env = PortDockingEnv(PortMap.from_ascii(serpentine(30, width=8)), wind="high", wind_direction="E",
                          expansion_depth=0)
     scorer = Scorer(env, horizon=32)
     worst = _warn_if_the_optimum_does_not_dock(env, scorer, 32)
     err = capsys.readouterr().err
-    assert worst == pytest.approx(planning.policy_statistics(env, scorer.optimal_policy, horizon=32).success.min())
+    assert worst == pytest.approx(exact.policy_statistics(env, scorer.optimal_policy, horizon=32).success.min())
     assert worst < 0.5
     assert "32-step episode limit" in err and "--max-episode-steps 128" in err
 
@@ -136,7 +136,7 @@ def test_max_episode_steps_sets_the_limit_of_scoring(tmp_path):
 
 def test_the_preset_follows_the_size_of_the_port():
     from portdock.cli import build_parser, config_from_args as _config, load_map as _load_map
-    from portdock.dqn import book_config, large_port_config
+    from portdock.learn.presets import book_config, large_port_config
 
     def config(*argv):
         args = build_parser().parse_args(["plan", *argv])
@@ -153,7 +153,7 @@ def test_the_preset_follows_the_size_of_the_port():
 
 def test_learner_memory_counts_the_replay_and_its_tree():
     from portdock.cli import learner_bytes
-    from portdock.dqn import book_config
+    from portdock.learn.presets import book_config
 
     uniform = book_config(buffer_size=1024, prioritized=False, n_envs=1)
     prioritized = book_config(buffer_size=1024, n_envs=1)
@@ -210,13 +210,13 @@ def test_learner_flags_are_checked_before_training(tmp_path, capsys):
 
 
 def test_without_steps_training_stops_once_near_optimal_within_the_ports_budget(tmp_path, capsys):
-    from portdock import maps
-    from portdock.improved import default_budget
+    from portdock import world
+    from portdock.learn.improved import default_budget
 
     out = tmp_path / "plan.json"
     main(["plan", "--map", "training", "--learner", "ddqn_per", "--wind", "low", "--no-progress",
           "--json", str(out)])
     summary = json.loads(out.read_text())
     assert "training until near-optimal" in capsys.readouterr().err
-    assert summary["env_steps"] <= default_budget(maps.training_harbour())
-    assert summary["near_optimal"] == (summary["env_steps"] < default_budget(maps.training_harbour()))
+    assert summary["env_steps"] <= default_budget(world.training_harbour())
+    assert summary["near_optimal"] == (summary["env_steps"] < default_budget(world.training_harbour()))

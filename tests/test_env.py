@@ -11,7 +11,7 @@ from scipy import stats
 import portdock
 from conftest import make_env
 from portdock import PortDockingEnv, PortMap
-from portdock.wind import DRIFT, WindField
+from portdock.world.wind import DRIFT, WindField
 from conftest import CORRIDOR_MAP as CORRIDOR
 
 #: a rock at (1, 2); the berth in the south-east corner.
@@ -109,7 +109,7 @@ def _drift_counts(level, n=20_000, direction="E", seed=2024):
     env.reset(seed=seed)
     start = np.array((15, 10))
     moved = start + (-1, 0)  # action 'up'
-    unit = np.array(portdock.wind.DIRECTIONS[direction])
+    unit = np.array(portdock.world.wind.DIRECTIONS[direction])
     counts = np.zeros(3, dtype=np.int64)
     for _ in range(n):
         env.reset(options={"start": tuple(start)})
@@ -291,7 +291,7 @@ def test_bad_arguments_raise_clear_errors(small_port):
 
 def test_expansion_depth_is_chosen_from_wind_and_complexity(small_port):
     # the small port is cluttered (complexity >= 0.25): one layer more than the wind's
-    assert portdock.expansion.complexity(small_port.land) >= 0.25
+    assert portdock.world.expansion.complexity(small_port.land) >= 0.25
     assert PortDockingEnv(small_port, wind="none").expansion_depth == 1
     assert PortDockingEnv(small_port, wind="low").expansion_depth == 2
     assert PortDockingEnv(small_port, wind="medium").expansion_depth == 3

@@ -3,18 +3,18 @@
 import numpy as np
 import pytest
 
-from portdock import PortDockingEnv, PortMap, maps, planning
-from portdock.dqn import DQNConfig
-from portdock.evaluation import Scorer, greedy_policy
+from portdock import PortDockingEnv, PortMap, world, exact
+from portdock.learn.config import DQNConfig
+from portdock.exact.evaluation import Scorer, greedy_policy
 
 
 def test_optimum_scores_one_and_random_scores_zero():
-    env = PortDockingEnv(maps.training_harbour(), wind="medium")
+    env = PortDockingEnv(world.training_harbour(), wind="medium")
     scorer = Scorer(env)
     best = scorer(scorer.optimal_policy)
     np.testing.assert_allclose(best.score, 1.0, atol=1e-12)
     assert best.near_optimal
-    rand = scorer(planning.uniform_policy(env))
+    rand = scorer(exact.uniform_policy(env))
     np.testing.assert_allclose(rand.score, 0.0, atol=1e-12)
     assert not rand.near_optimal
 
@@ -25,7 +25,7 @@ def test_score_is_the_documented_ratio_for_a_hand_made_policy():
     scorer = Scorer(env, horizon=10)
     # always right: 4 steps, return 3 * -0.1 + 9.9 = 9.6; always left: bumps for 10 steps = -1.0
     left = np.full(5, 2)
-    g_rand = planning.evaluate_policy(env, planning.uniform_policy(env), 1.0, horizon=10)[0]
+    g_rand = exact.evaluate_policy(env, exact.uniform_policy(env), 1.0, horizon=10)[0]
     s = scorer(left)
     assert s.returns[0] == pytest.approx(-1.0)
     assert s.score[0] == pytest.approx((-1.0 - g_rand) / (9.6 - g_rand))
@@ -33,9 +33,9 @@ def test_score_is_the_documented_ratio_for_a_hand_made_policy():
 
 
 def test_success_threshold_follows_an_optimum_that_cannot_always_dock():
-    env = PortDockingEnv(maps.generate(2, 20, 28), wind="medium", wind_seed=2)
+    env = PortDockingEnv(world.generate(2, 20, 28), wind="medium", wind_seed=2)
     scorer = Scorer(env)
-    stats = planning.policy_statistics(env, scorer.optimal_policy)
+    stats = exact.policy_statistics(env, scorer.optimal_policy)
     assert stats.success.max() < 0.99  # the optimum itself docks less often than 0.99
     np.testing.assert_allclose(scorer.success_threshold, stats.success - 0.01)
     assert scorer(scorer.optimal_policy).near_optimal
@@ -52,10 +52,10 @@ def test_paper_epsilon_needs_a_positive_floor():
 
 
 def test_many_scores_equal_one_by_one_scores_to_the_bit():
-    from portdock import PortDockingEnv, maps
-    from portdock.evaluation import Scorer
+    from portdock import PortDockingEnv, world
+    from portdock.exact.evaluation import Scorer
 
-    env = PortDockingEnv(maps.training_harbour(), wind="medium")
+    env = PortDockingEnv(world.training_harbour(), wind="medium")
     scorer = Scorer(env, horizon=400)
     policies = np.random.default_rng(4).integers(0, 4, (3, env.model.n_states))
     policies[0] = scorer.optimal_policy

@@ -3,8 +3,8 @@
 import numpy as np
 import pytest
 
-from portdock import expansion
-from portdock.expansion import choose_depth, complexity, expansion_layers, layer_penalties
+from portdock.world import expansion
+from portdock.world.expansion import choose_depth, complexity, expansion_layers, layer_penalties
 
 
 def _one_rock(size=7):

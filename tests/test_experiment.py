@@ -4,7 +4,7 @@ import json
 
 import pytest
 
-from portdock import experiment
+from portdock import experiment, results
 from portdock.provenance import source_hash
 
 TINY = experiment.ExperimentSpec(seeds=2, populations=1, members=2, budget=800, port="training",
@@ -39,12 +39,12 @@ def test_the_experiment_writes_its_results_with_provenance_and_resumes(tmp_path,
     del data["units"]["improved/pop0"]
     data["complete"] = False
     out.write_text(json.dumps(data))
-    with pytest.raises(experiment.ResultsError, match="unfinished"):
-        experiment.load_results(out)
+    with pytest.raises(results.ResultsError, match="unfinished"):
+        results.load_results(out)
     resumed = experiment.run_experiment(TINY, out, progress=False)
     assert _strip(resumed) == _strip(full)
-    assert experiment.load_results(out)["complete"]
-    summary = experiment.summarize(resumed)
+    assert results.load_results(out)["complete"]
+    summary = results.summarize(resumed)
     assert set(summary) == {"dqn", "improved"} and summary["dqn"]["runs"] == 2
     assert "population_best_steps" in summary["improved"]
 
@@ -54,18 +54,18 @@ def test_results_of_another_task_or_of_other_code_are_refused(tmp_path, monkeypa
     out = tmp_path / "r.json"
     experiment.run_experiment(TINY, out, progress=False)
     other = experiment.ExperimentSpec(**{**TINY.__dict__, "wind_seed": 3})
-    with pytest.raises(experiment.ResultsError, match="another spec|another task"):
+    with pytest.raises(results.ResultsError, match="another spec|another task"):
         experiment.run_experiment(other, out, progress=False)
     data = json.loads(out.read_text())
     data["provenance"]["source_hash"] = "0" * 16
     out.write_text(json.dumps(data))
-    with pytest.raises(experiment.ResultsError, match="other learning code"):
-        experiment.load_results(out)
+    with pytest.raises(results.ResultsError, match="other learning code"):
+        results.load_results(out)
     out.write_text("{not json")
-    with pytest.raises(experiment.ResultsError, match="cannot read"):
-        experiment.load_results(out)
-    with pytest.raises(experiment.ResultsError, match="no results file"):
-        experiment.load_results(tmp_path / "absent.json")
+    with pytest.raises(results.ResultsError, match="cannot read"):
+        results.load_results(out)
+    with pytest.raises(results.ResultsError, match="no results file"):
+        results.load_results(tmp_path / "absent.json")
 
 
 def test_bad_experiment_arguments_are_one_line(capsys, tmp_path):

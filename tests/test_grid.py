@@ -3,7 +3,7 @@
 import numpy as np
 
 from portdock import PortMap
-from portdock.model import ACTION_NAMES
+from portdock.world.model import ACTION_NAMES
 from portdock.route import drop_repeats, grid_path
 
 from conftest import make_env
@@ -28,7 +28,7 @@ def test_a_bump_against_the_edge_is_not_a_move():
     corridor = PortMap.from_ascii("S....G", name="corridor")
     env = make_env(corridor)
     north = np.full(env.model.n_states, UP)  # row 0: up is off the chart, the vessel stays
-    from portdock import planning
+    from portdock import exact
 
-    assert planning.nominal_path(env, north) == [(0, 0), (0, 0)]  # the nominal path repeats the cell
+    assert exact.nominal_path(env, north) == [(0, 0), (0, 0)]  # the nominal path repeats the cell
     assert grid_path(env, north) == [(0, 0)]

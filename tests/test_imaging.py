@@ -3,7 +3,7 @@
 import numpy as np
 import pytest
 
-from portdock import imaging
+from portdock.world import imaging
 from portdock import PortMap
 
 

@@ -5,7 +5,8 @@ import dataclasses
 import numpy as np
 import pytest
 
-from portdock import improved, maps
+from portdock import world
+from portdock.learn import improved, table2
 from portdock.cache import AgentCache
 
 TABLE_II_NAMES = {"minibatch", "replay memory size", "discount factor", "initial learning rate",
@@ -13,11 +14,11 @@ TABLE_II_NAMES = {"minibatch", "replay memory size", "discount factor", "initial
 
 
 def test_table_ii_names_every_value_and_says_why_where_changed():
-    assert {row.parameter for row in improved.TABLE_II} == TABLE_II_NAMES
-    for row in improved.TABLE_II:
+    assert {row.parameter for row in table2.TABLE_II} == TABLE_II_NAMES
+    for row in table2.TABLE_II:
         assert row.why and (row.kept == (row.paper == row.here) or row.parameter == "parallel nodes")
     cfg, pbt = improved.learner_config("improved"), improved.improved_pbt()
-    rows = {r.parameter: r for r in improved.TABLE_II}
+    rows = {r.parameter: r for r in table2.TABLE_II}
     assert str(cfg.batch_size) == rows["minibatch"].here
     assert cfg.alpha == cfg.beta == 0.5 and cfg.epsilon_start == 1.0
     assert f"{cfg.buffer_size:,}".replace(",", " ") == rows["replay memory size"].here
@@ -42,7 +43,7 @@ def test_unknown_learner_is_one_clear_line():
 
 
 def test_budget_grows_with_the_water_cells():
-    small, marina = maps.training_harbour(), maps.bundled()
+    small, marina = world.training_harbour(), world.bundled()
     assert improved.default_budget(small) == 60_000 + 100 * int(small.water.sum())
     assert improved.default_budget(marina) > improved.default_budget(small)
     assert improved.learner_config("dqn", marina).total_steps == improved.default_budget(marina)
@@ -51,7 +52,7 @@ def test_budget_grows_with_the_water_cells():
 def test_paper_task_is_the_marina_under_medium_wind_with_the_rule_and_a_large_collision_penalty():
     env = improved.paper_task()
     m = env.unwrapped.model
-    assert m.port_map.name == maps.bundled().name and m.rewards.collision == -50.0
+    assert m.port_map.name == world.bundled().name and m.rewards.collision == -50.0
     assert set(m.wind.levels) == {"medium"} and m.depth == 3
 
 
@@ -61,7 +62,7 @@ def _tiny(**kw):
 
 
 def test_train_runs_every_arm_and_stop_best_stops_at_the_first_that_counts():
-    env = improved.paper_task(maps.training_harbour())
+    env = improved.paper_task(world.training_harbour())
     for arm in ("dqn", "ddqn_per"):
         t = improved.train(env, arm, [0, 1], config=dataclasses.replace(_tiny(), **improved.ARM_CHANGES[arm]),
                            progress=False)
@@ -74,7 +75,7 @@ def test_train_runs_every_arm_and_stop_best_stops_at_the_first_that_counts():
 
 
 def test_train_cached_trains_once_and_rescores_what_it_loads(tmp_path):
-    env = improved.paper_task(maps.training_harbour())
+    env = improved.paper_task(world.training_harbour())
     cache = AgentCache(tmp_path)
     cfg = dataclasses.replace(_tiny(), **improved.ARM_CHANGES["ddqn"])
     first = improved.train_cached(env, "ddqn", [0], config=cfg, progress=False, cache=cache)
@@ -92,7 +93,7 @@ def test_train_cached_trains_once_and_rescores_what_it_loads(tmp_path):
 
 
 def test_an_unwritable_cache_warns_and_still_trains(tmp_path):
-    env = improved.paper_task(maps.training_harbour())
+    env = improved.paper_task(world.training_harbour())
     blocker = tmp_path / "not-a-folder"
     blocker.write_text("")
     cfg = dataclasses.replace(_tiny(total_steps=400), **improved.ARM_CHANGES["dqn"])

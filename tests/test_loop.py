@@ -4,7 +4,8 @@ import dataclasses
 
 import pytest
 
-from portdock.dqn import DQN, first_near_optimal
+from portdock.learn.dqn import DQN
+from portdock.exact.evaluation import first_near_optimal
 from portdock.learn.loop import deferred_interrupt
 
 from dqn_cases import small_env, TINY

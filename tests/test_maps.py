@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from conftest import bfs_distances
-from portdock import NoWaterRouteError, PortMap, PortMapError, maps
+from portdock import NoWaterRouteError, PortMap, PortMapError, world
 from conftest import CORRIDOR_MAP as CORRIDOR
 
 ASCII = """
@@ -153,7 +153,7 @@ def test_water_distance_on_a_hand_drawn_map():
 
 @pytest.mark.parametrize("seed", [0, 1, 2])
 def test_water_distance_matches_an_independent_bfs(seed):
-    pm = maps.generate(seed, 20, 28)
+    pm = world.generate(seed, 20, 28)
     np.testing.assert_array_equal(pm.water_distance(), bfs_distances(pm.land, pm.goal))
     s = pm.starts[0]
     np.testing.assert_array_equal(pm.water_distance(s), bfs_distances(pm.land, s))
@@ -231,13 +231,13 @@ def test_from_image_of_constant_images_raises(tmp_path):
 def test_bundled_png_ships_inside_the_package():
     import portdock
 
-    path = maps.bundled_image_path()
+    path = world.bundled_image_path()
     assert path.is_file() and path.suffix == ".png"
     assert path.parent == Path(portdock.__file__).parent / "data"
 
 
 def test_bundled_marina():
-    pm = maps.bundled()
+    pm = world.bundled()
     assert pm.shape == (50, 70)
     assert pm.starts == [(46, 3), (28, 68)]
     assert pm.goal == (21, 29)
@@ -252,7 +252,7 @@ def test_bundled_marina():
 def test_generate_300_seeds_all_valid():
     fingerprints = set()
     for seed in range(300):
-        pm = maps.generate(seed)
+        pm = world.generate(seed)
         assert pm.shape == (40, 56)
         assert len(pm.starts) >= 2
         assert not pm.land[pm.goal]
@@ -265,19 +265,19 @@ def test_generate_300_seeds_all_valid():
 
 
 def test_generate_same_seed_same_map():
-    a, b = maps.generate(17), maps.generate(17)
+    a, b = world.generate(17), world.generate(17)
     np.testing.assert_array_equal(a.land, b.land)
     assert a.starts == b.starts and a.goal == b.goal
-    c = maps.generate(18)
+    c = world.generate(18)
     assert not (np.array_equal(a.land, c.land) and a.starts == c.starts and a.goal == c.goal)
 
 
 def test_generate_other_sizes_and_too_small():
-    pm = maps.generate(3, 20, 28)
+    pm = world.generate(3, 20, 28)
     assert pm.shape == (20, 28)
     assert np.isfinite(bfs_distances(pm.land, pm.goal)[pm.starts[1]])
     with pytest.raises(ValueError, match="at least 20 x 28"):
-        maps.generate(0, 19, 40)
+        world.generate(0, 19, 40)
 
 
 # -- bad input (cases found in review) --------------------------------------------------

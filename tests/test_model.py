@@ -3,9 +3,9 @@
 import numpy as np
 import pytest
 
-from portdock import PortMap, PortModel, Rewards, maps
-from portdock.model import COLLIDED, DOCKED, MOVED
-from portdock.wind import DRIFT, WindField
+from portdock import PortMap, PortModel, Rewards, world
+from portdock.world.model import COLLIDED, DOCKED, MOVED
+from portdock.world.wind import DRIFT, WindField
 
 
 def _u_for(cdf, k):
@@ -16,8 +16,8 @@ def _u_for(cdf, k):
 
 def _models():
     """Small ports under every kind of wind, as ``pytest.param``s."""
-    small = maps.generate(4, 20, 28)
-    other = maps.generate(9, 20, 28)
+    small = world.generate(4, 20, 28)
+    other = world.generate(9, 20, 28)
     rock = PortMap.from_ascii("S..#.\n....G\n.....")
     return [
         pytest.param(PortModel(small, WindField.random(small.shape, "medium", seed=0), 2, Rewards()),

@@ -17,9 +17,11 @@ import numpy as np
 import torch
 import torch.nn.functional as F
 
-from portdock import PortDockingEnv, maps
-from portdock.dqn import DQN, book_config
-from portdock.networks import NumpyQNetwork, StackedAdam, StackedQNetwork
+from portdock import PortDockingEnv, world
+from portdock.learn.dqn import DQN
+from portdock.learn.presets import book_config
+from portdock.learn.networks import NumpyQNetwork, StackedQNetwork
+from portdock.learn.optimizer import StackedAdam
 
 from dqn_cases import clip_grad_norm_per_member
 from torch_reference import torch_q_values
@@ -183,7 +185,7 @@ def test_stacked_adam_is_torch_adam_with_a_rate_per_member():
 
 def test_dqn_update_is_the_autograd_update():
     """One update by hand equals the update written with torch's autograd and F.huber_loss."""
-    env = PortDockingEnv(maps.training_harbour(), wind="medium")
+    env = PortDockingEnv(world.training_harbour(), wind="medium")
     cfg = book_config(total_steps=3_000, learning_starts=500, n_envs=4, hidden=(16, 16), huber_delta=0.5,
                       max_grad_norm=0.05)  # a small norm, so that the clipping acts
     hand, ref = (DQN(env, cfg, seeds=[0, 5]) for _ in range(2))
@@ -228,7 +230,7 @@ def _check_update(hand, ref, s, q, y, cfg, norms) -> None:
 
 
 def test_dqn_update_without_target_network_or_double_matches_too():
-    env = PortDockingEnv(maps.training_harbour(), wind="low")
+    env = PortDockingEnv(world.training_harbour(), wind="low")
     for changes in ({"double": False}, {"double": False, "target_network": False}, {"prioritized": False}):
         cfg = book_config(total_steps=2_000, learning_starts=500, n_envs=4, hidden=(8,), **changes)
         hand, ref = (DQN(env, cfg, seeds=[1]) for _ in range(2))
@@ -247,7 +249,7 @@ def test_dqn_update_without_target_network_or_double_matches_too():
 
 def test_td_targets_from_the_target_network_match_its_table():
     """On large ports the target net is evaluated per minibatch instead of tabulated: same targets."""
-    env = PortDockingEnv(maps.training_harbour(), wind="medium")
+    env = PortDockingEnv(world.training_harbour(), wind="medium")
     for double in (True, False):
         agent = DQN(env, book_config(total_steps=2_000, learning_starts=500, n_envs=4, hidden=(16,), double=double),
                     seeds=[0, 3])

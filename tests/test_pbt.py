@@ -6,10 +6,10 @@ import numpy as np
 import pytest
 import torch
 
-from portdock import PortDockingEnv, maps
-from portdock.dqn import book_config
-from portdock.networks import StackedAdam
-from portdock.pbt import PBT, PBTConfig, replay_schedule, truncation_selection
+from portdock import PortDockingEnv, world
+from portdock.learn.presets import book_config
+from portdock.learn.optimizer import StackedAdam
+from portdock.learn.pbt import PBT, PBTConfig, replay_schedule, truncation_selection
 
 
 def test_truncation_never_lets_bottom_and_top_overlap():
@@ -42,7 +42,7 @@ def test_truncation_picks_exactly_the_bottom_and_top_20_percent():
 
 
 def _population(members=5):
-    env = PortDockingEnv(maps.training_harbour(), wind="low")
+    env = PortDockingEnv(world.training_harbour(), wind="low")
     cfg = book_config(total_steps=1_200, learning_starts=200, eval_every=600, n_envs=4, hidden=(16,))
     return PBT(env, cfg, PBTConfig(members=members, interval=50, seed=3))
 
@@ -102,7 +102,7 @@ def test_bad_population_settings_raise():
 
 
 def test_replay_schedule_sets_the_scheduled_rate_at_every_update(monkeypatch):
-    env = PortDockingEnv(maps.training_harbour(), wind="low")
+    env = PortDockingEnv(world.training_harbour(), wind="low")
     cfg = book_config(total_steps=1_200, learning_starts=200, eval_every=200, n_envs=4, hidden=(16,))
     schedule = [(0, 1e-3), (60, 4e-4), (150, 2e-3)]
     seen = []  # the rates of every learner at each optimizer step; step k is update k
@@ -147,7 +147,7 @@ def test_exact_ranking_ranks_by_the_greedy_policies_exact_scores():
 def test_late_moments_take_pbt_scores_before_copies_and_grid_evaluations_after():
     from types import SimpleNamespace
 
-    from portdock.pbt import late_moments
+    from portdock.learn.pbt import late_moments
 
     h = lambda scores, flags: {"eval/updates": [100, 202, 302, 402], "eval/score": scores,
                                "eval/near_optimal": flags}

@@ -18,9 +18,9 @@ import numpy as np
 import pytest
 import torch
 
-from portdock import PortDockingEnv, maps, pbt_ray
-from portdock.dqn import book_config
-from portdock.pbt import PBT, PBTConfig, late_moments, replay_schedule, truncation_selection
+from portdock import PortDockingEnv, world, pbt_ray
+from portdock.learn.presets import book_config
+from portdock.learn.pbt import PBT, PBTConfig, late_moments, replay_schedule, truncation_selection
 
 pbt_ray.use_loopback()  # before Ray is imported: the local instance stays on 127.0.0.1
 ROOT = Path(__file__).resolve().parents[1]
@@ -29,11 +29,11 @@ POP = PBTConfig(members=4, truncation=0.25, interval=100, seed=3)  # 25 % of 4: 
 
 
 def _env():
-    return PortDockingEnv(maps.training_harbour(), wind="low")
+    return PortDockingEnv(world.training_harbour(), wind="low")
 
 
 def test_the_package_never_imports_ray():
-    code = "import sys, portdock, portdock.pbt, portdock.pbt_ray, portdock.dqn; print('ray' in sys.modules)"
+    code = "import sys, portdock, portdock.learn.pbt, portdock.pbt_ray, portdock.learn.dqn; print('ray' in sys.modules)"
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, cwd=ROOT, check=True)
     assert out.stdout.strip() == "False"
 
@@ -245,10 +245,10 @@ def test_a_ray_population_keeps_the_in_process_record_and_survives_a_killed_work
 
 DRIVER = """
 import sys
-from portdock import PortDockingEnv, maps, pbt_ray
-from portdock.dqn import book_config
-from portdock.pbt import PBTConfig
-env = PortDockingEnv(maps.training_harbour(), wind="low")
+from portdock import PortDockingEnv, pbt_ray, world
+from portdock.learn.presets import book_config
+from portdock.learn.pbt import PBTConfig
+env = PortDockingEnv(world.training_harbour(), wind="low")
 rec = pbt_ray.run(env, book_config(**{longer!r}), PBTConfig(members=4, truncation=0.25, interval=100, seed=3),
                   storage=sys.argv[1], name="pop", num_cpus=2, progress=False)
 open(sys.argv[1] + "/record.json", "w").write(rec.to_json())

@@ -6,25 +6,13 @@ import pytest
 
 import portdock
 from conftest import SMALL_PORT, bfs_distances, make_env
-from portdock import NoWaterRouteError, PortDockingEnv, PortMap, PortMapError, maps
-from portdock.model import ACTION_NAMES
-from portdock.planning import (
-    astar,
-    cost_map,
-    dijkstra_costs,
-    evaluate_policy,
-    nominal_path,
-    path_cost,
-    policy_statistics,
-    policy_statistics_many,
-    policy_values,
-    q_value_iteration,
-    rollout,
-    uniform_policy,
-    value_iteration,
-)
+from portdock import NoWaterRouteError, PortDockingEnv, PortMap, PortMapError, world
+from portdock.world.model import ACTION_NAMES
+from portdock.exact.paths import astar, cost_map, dijkstra_costs, nominal_path, path_cost, rollout
+from portdock.exact.values import (evaluate_policy, policy_statistics, policy_statistics_many, policy_values,
+    q_value_iteration, uniform_policy, value_iteration)
 from conftest import CORRIDOR_MAP as CORRIDOR
-from portdock import planning
+from portdock import exact
 
 STEP, GOAL, COLLISION = -0.1, 10.0, -10.0
 
@@ -39,7 +27,7 @@ def _assert_valid_path(pm, path, start, goal):
 # -- shortest paths ------------------------------------------------------------------
 def test_astar_length_equals_bfs_distance_on_100_generated_maps():
     for seed in range(100):
-        pm = maps.generate(seed, 20, 28) if seed % 2 else maps.generate(seed)
+        pm = world.generate(seed, 20, 28) if seed % 2 else world.generate(seed)
         dist = bfs_distances(pm.land, pm.goal)
         for start in pm.starts:
             path = astar(pm, start)
@@ -49,7 +37,7 @@ def test_astar_length_equals_bfs_distance_on_100_generated_maps():
 
 def test_astar_cost_equals_dijkstra_with_expansion_on_50_generated_maps():
     for seed in range(50):
-        pm = maps.generate(1000 + seed, 20, 28)
+        pm = world.generate(1000 + seed, 20, 28)
         depth = 1 + seed % 3
         cost = cost_map(pm, depth)
         for start in pm.starts:
@@ -156,7 +144,7 @@ def test_value_iteration_with_wind_prefers_the_safe_side():
 
 # -- exact policy evaluation ---------------------------------------------------------
 def test_evaluate_optimal_policy_equals_value_iteration_windy():
-    pm = maps.generate(2, 20, 28)
+    pm = world.generate(2, 20, 28)
     env = PortDockingEnv(pm, wind="mixed", wind_seed=3)
     values, policy = value_iteration(env, gamma=0.9)
     starts = env.model.start_states()
@@ -236,7 +224,7 @@ def test_policy_statistics_on_a_corridor_between_quays_by_hand():
 
 
 def test_policy_statistics_probabilities_are_consistent():
-    pm = maps.generate(8, 20, 28)
+    pm = world.generate(8, 20, 28)
     env = PortDockingEnv(pm, wind="high", wind_seed=5)
     for policy in (uniform_policy(env), value_iteration(env, gamma=0.95)[1]):
         stats = policy_statistics(env, policy, horizon=200)
@@ -247,7 +235,7 @@ def test_policy_statistics_probabilities_are_consistent():
 
 @pytest.mark.parametrize("seed", [0, 1, 2, 3])
 def test_optimal_policy_on_a_windless_map_docks_by_the_shortest_route(seed):
-    pm = maps.generate(seed, 20, 28)
+    pm = world.generate(seed, 20, 28)
     env = make_env(pm)
     _, policy = value_iteration(env, gamma=0.99)
     stats = policy_statistics(env, policy)
@@ -326,8 +314,8 @@ def test_bad_horizon_and_env_raise(small_port):
 
 @pytest.mark.parametrize("group_states", [1, 1200, 10**6])  # 560 states each: one by one, in pairs, all four
 def test_many_policies_evaluated_together_equal_each_alone_to_the_bit(group_states, monkeypatch):
-    monkeypatch.setattr(portdock.planning, "GROUP_STATES", group_states)
-    pm = maps.generate(8, 20, 28)
+    monkeypatch.setattr(portdock.exact, "GROUP_STATES", group_states)
+    pm = world.generate(8, 20, 28)
     env = PortDockingEnv(pm, wind="high", wind_seed=5)
     rng = np.random.default_rng(0)
     # policies that converge after very different numbers of backups: the optimum, a
@@ -339,7 +327,7 @@ def test_many_policies_evaluated_together_equal_each_alone_to_the_bit(group_stat
         alone = policy_statistics(env, policy, horizon=200)
         for a, b in zip(alone, stats):
             np.testing.assert_array_equal(a, b)
-    from portdock.evaluation import Scorer
+    from portdock.exact.evaluation import Scorer
 
     scorer = Scorer(env)
     deterministic = [policies[0], policies[1], policies[3]]
@@ -350,17 +338,17 @@ def test_many_policies_evaluated_together_equal_each_alone_to_the_bit(group_stat
 # -- bad input (cases found in review) --------------------------------------------------
 def test_dijkstra_source_is_validated():
     with pytest.raises(ValueError, match="off the grid"):
-        planning.dijkstra_costs(CORRIDOR, source=(9, 9))
+        exact.dijkstra_costs(CORRIDOR, source=(9, 9))
 
 
 def test_paths_need_a_deterministic_policy_and_take_a_start_index():
     env = PortDockingEnv(CORRIDOR, wind="none", expansion_depth=0)
     with pytest.raises(ValueError, match="deterministic policy"):
-        planning.rollout(env, planning.uniform_policy(env), seed=0)  # (S, 4) probabilities
+        exact.rollout(env, exact.uniform_policy(env), seed=0)  # (S, 4) probabilities
     east = np.full(env.model.n_states, 3)
-    assert planning.nominal_path(env, east, start=0) == planning.nominal_path(env, east, start=CORRIDOR.starts[0])
-    assert planning.nominal_path(env, east.reshape(CORRIDOR.shape)) == planning.nominal_path(env, east)
+    assert exact.nominal_path(env, east, start=0) == exact.nominal_path(env, east, start=CORRIDOR.starts[0])
+    assert exact.nominal_path(env, east.reshape(CORRIDOR.shape)) == exact.nominal_path(env, east)
     with pytest.raises(ValueError, match="max_steps must be a positive"):
-        planning.nominal_path(env, east, max_steps=0)
+        exact.nominal_path(env, east, max_steps=0)
     with pytest.raises(ValueError, match=r"actions must be 0..3"):
-        planning.nominal_path(env, np.full(env.model.n_states, 4))
+        exact.nominal_path(env, np.full(env.model.n_states, 4))

@@ -8,7 +8,7 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
 from portdock import PortMap, plotting  # noqa: E402
-from portdock.model import ACTION_NAMES  # noqa: E402
+from portdock.world.model import ACTION_NAMES  # noqa: E402
 
 PORT = PortMap.from_ascii("S...\n.#..\n...G")
 
@@ -81,7 +81,7 @@ def test_html_table_escapes_aligns_and_refuses_ragged_rows():
 
 
 def test_sum_tree_walk_finds_the_leaf_whose_interval_holds_the_value():
-    from portdock.replay import SumTree
+    from portdock.learn.sumtree import SumTree
 
     priorities = np.array([3.0, 1.0, 4.0, 1.0, 5.0, 9.0, 2.0, 6.0])
     tree = SumTree(8)
@@ -114,7 +114,7 @@ def test_near_optimal_share_is_the_share_at_each_evaluation_and_smooths_centred(
 
 
 def test_wind_arrows_alone_point_downwind_at_one_length_and_skip_land():
-    from portdock.wind import WindField
+    from portdock.world.wind import WindField
 
     port = PortMap.from_ascii("S...\n.#..\n...G")
     wind = WindField.uniform(port.shape, "high", "E")

@@ -4,7 +4,7 @@ import pytest
 
 
 def test_large_port_config_is_the_documented_marina_setting():
-    from portdock.dqn import LARGE_PORT, large_port_config
+    from portdock.learn.presets import LARGE_PORT, large_port_config
 
     big = large_port_config()
     # the values its docstring and the README give, written out (not read back from LARGE_PORT)

@@ -6,12 +6,12 @@ import numpy as np
 import pytest
 
 from conftest import make_env
-from portdock import PortDockingEnv, PortMap, maps, planning
-from portdock.evaluation import Scorer, greedy_policy
+from portdock import PortDockingEnv, PortMap, world, exact
+from portdock.exact.evaluation import Scorer, greedy_policy
 from portdock.learn.loop import HISTORY_KEYS
-from portdock.qlearning import (QLearningConfig, exploring_start_states, td_update,
-                                train_q_learning, steps_to_near_optimal)
-from portdock.schedules import ConstantSchedule, LinearSchedule
+from portdock.learn.qlearning import QLearningConfig, td_update, train_q_learning, steps_to_near_optimal
+from portdock.learn.starts import exploring_start_states
+from portdock.learn.schedules import ConstantSchedule, LinearSchedule
 
 #: 4 x 5, no wind: a wall and a rock between the start and the berth.
 WALLED = """
@@ -100,7 +100,7 @@ def test_truncation_bootstraps_a_time_limit_of_one_step_still_learns_the_corrido
     right = 3
     for col in range(5):  # states 0..4 of the 1 x 6 corridor, berth at 5
         assert q[col, right] == pytest.approx(by_hand[5 - col], abs=1e-6)
-    np.testing.assert_allclose(q[:5], planning.q_value_iteration(env, 0.9)[:5], atol=1e-6)
+    np.testing.assert_allclose(q[:5], exact.q_value_iteration(env, 0.9)[:5], atol=1e-6)
 
 
 def test_converges_to_value_iteration_on_a_walled_map():
@@ -108,7 +108,7 @@ def test_converges_to_value_iteration_on_a_walled_map():
     cfg = QLearningConfig(n_envs=16, total_steps=200_000, alpha=0.5, gamma=0.95, eval_every=10**9,
                           **EXPLORE_ALL)
     q, _ = train_q_learning(env, cfg, seed=1, progress=False)
-    q_star = planning.q_value_iteration(env, 0.95)
+    q_star = exact.q_value_iteration(env, 0.95)
     water = _water_states(env)
     np.testing.assert_allclose(q[water], q_star[water], atol=1e-6)
     # the greedy policy is optimal: its action attains V* in every water cell
@@ -130,7 +130,7 @@ def test_epsilon_greedy_from_the_starts_finds_the_optimal_route():
 
 
 def test_windy_generated_port_reaches_near_optimal_in_a_short_run():
-    port = maps.generate(3, 20, 28)
+    port = world.generate(3, 20, 28)
     env = PortDockingEnv(port, wind="medium", wind_seed=3)  # expansion chosen from the wind: 3
     scorer = Scorer(env)
     cfg = QLearningConfig(n_envs=64, total_steps=600_000, eval_every=10_048,
@@ -262,10 +262,10 @@ def test_paper_discount_never_docks_on_the_bundled_port():
     # loiters (value -0.1 / (1 - 0.9) = -1 from both starts); 0.99 is near-optimal
     env = PortDockingEnv(wind="medium")
     scorer = Scorer(env)
-    values, policy = planning.value_iteration(env, 0.9)
+    values, policy = exact.value_iteration(env, 0.9)
     np.testing.assert_allclose(values[env.model.start_states()], -1.0, atol=1e-6)
     assert np.all(scorer(policy).success == 0.0)
-    assert scorer(planning.value_iteration(env, 0.99)[1]).near_optimal
+    assert scorer(exact.value_iteration(env, 0.99)[1]).near_optimal
 
 
 def test_steps_to_near_optimal_counts_three_evaluations_in_a_row():

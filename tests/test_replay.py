@@ -13,7 +13,9 @@ import numpy as np
 import pytest
 from scipy.stats import chisquare
 
-from portdock.replay import PrioritizedReplayBuffer, ReplayBuffer, ReplaySample, SumTree
+from portdock.learn.prioritized import PrioritizedReplayBuffer
+from portdock.learn.replay import ReplayBuffer, ReplaySample
+from portdock.learn.sumtree import SumTree
 
 from conftest import reload_and_compare
 

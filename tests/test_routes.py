@@ -1,4 +1,4 @@
-"""Known answers for portdock.routes: circle curvature, headings, turning points, exact
+"""Known answers for portdock.route: circle curvature, headings, turning points, exact
 clearance, the corner-cutting spline (Nav2 #2230) and routes on generated ports."""
 
 from __future__ import annotations
@@ -6,10 +6,12 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from portdock import PortMap, maps
-from portdock.planning import astar
-from portdock.routes import (RouteError, clearance, clearance_profile, collides, plan_route,
-                             simplify_turns, smooth, turning_points)
+from portdock import PortMap, world
+from portdock.exact.paths import astar
+from portdock.route.clearance import RouteError, clearance, clearance_profile, collides
+from portdock.route.repair import plan_route
+from portdock.route.turns import simplify_turns, turning_points
+from portdock.route.spline import smooth
 from conftest import CORRIDOR_MAP as CORRIDOR
 
 
@@ -182,7 +184,7 @@ def test_bad_smoothing_cuts_a_pier_corner_and_plan_route_repairs_it():
 def test_plan_route_on_generated_ports_never_touches_land():
     levels = []
     for seed in range(100):
-        pm = maps.generate(seed)
+        pm = world.generate(seed)
         for start in pm.starts:
             route, report = plan_route(astar(pm, start), pm.land)
             assert not collides(route.points, pm.land), (seed, start)
@@ -219,16 +221,16 @@ def test_plan_route_rejects_a_path_over_land():
 
 # -- bad input (cases found in review) --------------------------------------------------
 def test_routes_refuse_empty_and_impossible_requests():
-    from portdock import routes
+    from portdock import route as routing
 
     with pytest.raises(ValueError, match="non-empty"):
-        routes.clearance([], CORRIDOR.land)
+        routing.clearance([], CORRIDOR.land)
     with pytest.raises(ValueError, match="non-empty"):
-        routes.collides(np.zeros((0, 2)), CORRIDOR.land)
+        routing.collides(np.zeros((0, 2)), CORRIDOR.land)
     with pytest.raises(ValueError, match="non-empty"):
-        routes.simplify_turns([], CORRIDOR.land)
+        routing.simplify_turns([], CORRIDOR.land)
     pts = [(0, 0), (0, 5), (5, 5), (5, 9)]
     for kwargs, message in [({"samples_per_cell": 0}, "samples_per_cell"), ({"degree": 7}, "degree"),
                             ({"smoothing": -1}, "smoothing")]:
         with pytest.raises(ValueError, match=message):
-            routes.smooth(pts, **kwargs)
+            routing.smooth(pts, **kwargs)

@@ -5,7 +5,7 @@ were moved into subpackages, and the moved package gave the same histories to th
 was written again once, when the Q-network's two forward passes (torch's for the all-state
 tables, numpy's for the minibatches) became numpy's alone: a change of rounding in the
 last bit of the target tables and scored Q-values, which every DQN case carries forward;
-the tabular cases stayed the same to the bit (and when :func:`portdock.improved.train`
+the tabular cases stayed the same to the bit (and when :func:`portdock.learn.improved.train`
 came to stop right after the evaluation that made a run count, one iteration earlier).
 Its tabular cases were written again when tabular Q-learning moved into the shared training
 loop: the same tables, and the same history entries to the bit, without the evaluation of

@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 from scipy.optimize import brentq
 
-from portdock.schedules import ConstantSchedule, ExponentialSchedule, LinearSchedule, PaperEpsilon
+from portdock.learn.schedules import ConstantSchedule, ExponentialSchedule, LinearSchedule, PaperEpsilon
 
 
 # -- the simple schedules ------------------------------------------------------------

@@ -1,6 +1,6 @@
 """Known answers for the stacked replay memories: member ``m`` is a single buffer, to the bit.
 
-The single buffers of :mod:`portdock.replay` are tested against the math in
+The single buffers of :mod:`portdock.learn.replay` are tested against the math in
 ``test_replay.py``; here every member of a stack is driven side by side with a single
 buffer given the same transitions, TD errors and generator seed, and must agree with it
 exactly, whatever the other members hold. The known answers (eq. 5 frequencies, the
@@ -13,8 +13,9 @@ import numpy as np
 import pytest
 from scipy.stats import chisquare
 
-from portdock.replay import PrioritizedReplayBuffer, ReplayBuffer, SumTree
-from portdock.stacked_replay import StackedPrioritizedReplayBuffer, StackedReplayBuffer, StackedSumTree
+from portdock.learn.prioritized import PrioritizedReplayBuffer
+from portdock.learn.replay import ReplayBuffer
+from portdock.learn.sumtree import SumTree
 
 from conftest import reload_and_compare
 
@@ -38,10 +39,10 @@ def drive(capacity, members, prioritized, rounds=6, n=5, batch=16, seed=0):
     rng = np.random.default_rng(seed)
     seeds = [10 + m for m in range(members)]
     if prioritized:
-        stack = StackedPrioritizedReplayBuffer([np.random.default_rng(s) for s in seeds], capacity, alpha=0.6)
+        stack = PrioritizedReplayBuffer(capacity, rngs=[np.random.default_rng(s) for s in seeds], alpha=0.6)
         singles = [PrioritizedReplayBuffer(capacity, alpha=0.6, rng=np.random.default_rng(s)) for s in seeds]
     else:
-        stack = StackedReplayBuffer([np.random.default_rng(s) for s in seeds], capacity)
+        stack = ReplayBuffer(capacity, rngs=[np.random.default_rng(s) for s in seeds])
         singles = [ReplayBuffer(capacity, rng=np.random.default_rng(s)) for s in seeds]
     for r in range(rounds):
         ids = rng.integers(0, 500, size=(members, n))  # each member its own data
@@ -75,7 +76,7 @@ def test_a_member_does_not_depend_on_the_other_members():
     alone, _ = drive(300, members=1, prioritized=True, seed=1)
     # the same calls for row 0 (as `drive` makes them), very different data in rows 1-3
     gens = [np.random.default_rng(10)] + [np.random.default_rng(99 + m) for m in range(3)]
-    stack = StackedPrioritizedReplayBuffer(gens, 300, alpha=0.6)
+    stack = PrioritizedReplayBuffer(300, rngs=gens, alpha=0.6)
     rng, other = np.random.default_rng(1), np.random.default_rng(5)
     for _ in range(6):
         ids = np.concatenate([rng.integers(0, 500, size=(1, 5)), other.integers(0, 500, size=(3, 5))])
@@ -89,7 +90,7 @@ def test_a_member_does_not_depend_on_the_other_members():
 
 def test_sum_tree_nodes_are_sums_and_find_matches_searchsorted(top_nodes):
     rng = np.random.default_rng(3)
-    tree = StackedSumTree(3, 1000)
+    tree = SumTree(1000, 3)
     alone = [SumTree(1000) for _ in range(3)]
     for _ in range(50):
         idx = rng.integers(0, 1000, size=(3, 40))
@@ -111,7 +112,7 @@ def test_sum_tree_nodes_are_sums_and_find_matches_searchsorted(top_nodes):
 
 def test_sampling_frequencies_follow_p_to_the_alpha_per_member():
     n, alpha = 16, 0.5
-    stack = StackedPrioritizedReplayBuffer([np.random.default_rng(m) for m in range(2)], n, alpha=alpha, eps=0.0)
+    stack = PrioritizedReplayBuffer(n, rngs=[np.random.default_rng(m) for m in range(2)], alpha=alpha, eps=0.0)
     ids = np.broadcast_to(np.arange(n), (2, n))
     stack.add(*transitions(ids))
     td = np.stack([np.arange(1, n + 1, dtype=float), np.linspace(5, 0.1, n)])
@@ -127,7 +128,7 @@ def test_sampling_frequencies_follow_p_to_the_alpha_per_member():
 
 
 def test_importance_weights_by_hand_in_a_partly_filled_buffer():
-    stack = StackedPrioritizedReplayBuffer([np.random.default_rng(m) for m in range(2)], 10, alpha=1.0, eps=0.0)
+    stack = PrioritizedReplayBuffer(10, rngs=[np.random.default_rng(m) for m in range(2)], alpha=1.0, eps=0.0)
     ids = np.broadcast_to(np.arange(4), (2, 4))
     stack.add(*transitions(ids))
     td = np.array([[1.0, 2.0, 3.0, 4.0], [4.0, 1.0, 1.0, 1.0]])
@@ -140,7 +141,7 @@ def test_importance_weights_by_hand_in_a_partly_filled_buffer():
 
 
 def test_new_transitions_take_their_own_members_max_priority():
-    stack = StackedPrioritizedReplayBuffer([np.random.default_rng(m) for m in range(2)], 8, alpha=0.5, eps=0.0)
+    stack = PrioritizedReplayBuffer(8, rngs=[np.random.default_rng(m) for m in range(2)], alpha=0.5, eps=0.0)
     stack.add(*transitions(np.zeros((2, 2), int)))
     stack.update_priorities(np.array([[0], [1]]), np.array([[9.0], [0.25]]))
     stack.add(*transitions(np.zeros((2, 1), int)))
@@ -148,19 +149,19 @@ def test_new_transitions_take_their_own_members_max_priority():
     np.testing.assert_allclose(stack.tree.priorities[:, 2], [3.0, 1.0])  # p^alpha of each member's max
 
 
-@pytest.mark.parametrize("cls", [StackedReplayBuffer, StackedPrioritizedReplayBuffer])
+@pytest.mark.parametrize("cls", [ReplayBuffer, PrioritizedReplayBuffer])
 def test_state_dict_round_trip_continues_exactly(cls):
     pytest.importorskip("torch")
-    a = cls([np.random.default_rng(m) for m in range(3)], 16)
+    a = cls(16, rngs=[np.random.default_rng(m) for m in range(3)])
     a.add(*transitions(np.arange(63).reshape(3, 21)))  # wrapped
     a.update_priorities(np.broadcast_to(np.arange(16), (3, 16)), np.linspace(-2, 3, 48).reshape(3, 16))
-    b = reload_and_compare(a, cls([np.random.default_rng(100 + m) for m in range(3)], 16),
+    b = reload_and_compare(a, cls(16, rngs=[np.random.default_rng(100 + m) for m in range(3)]),
                            lambda buf: buf.add(*transitions(np.full((3, 1), 99))))
-    if cls is StackedPrioritizedReplayBuffer:
+    if cls is PrioritizedReplayBuffer:
         np.testing.assert_array_equal(a.tree._tree, b.tree._tree)
         np.testing.assert_array_equal(a.max_priority, b.max_priority)
     with pytest.raises(ValueError, match="memories of shape"):
-        cls([np.random.default_rng(0)], 16).load_state_dict(a.state_dict())
+        cls(16, rngs=[np.random.default_rng(0)]).load_state_dict(a.state_dict())
 
 
 def test_member_is_a_detached_single_buffer():
@@ -177,8 +178,8 @@ def test_member_is_a_detached_single_buffer():
 
 def test_bad_input_raises_clear_errors():
     with pytest.raises(TypeError, match="Generator"):
-        StackedReplayBuffer([0, 1], 8)
-    stack = StackedPrioritizedReplayBuffer([np.random.default_rng(0), np.random.default_rng(1)], 8)
+        ReplayBuffer(8, rngs=[0, 1])
+    stack = PrioritizedReplayBuffer(8, rngs=[np.random.default_rng(0), np.random.default_rng(1)])
     with pytest.raises(ValueError, match="empty replay buffer"):
         stack.sample(2, beta=0.5)
     with pytest.raises(ValueError, match=r"actions must be a \(2, n\) batch"):

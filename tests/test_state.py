@@ -5,8 +5,8 @@ import pytest
 import torch
 
 from portdock import PortDockingEnv, PortMap
-from portdock.checkpoint import CheckpointError
-from portdock.dqn import DQN
+from portdock.learn.checkpoint import CheckpointError
+from portdock.learn.dqn import DQN
 
 from dqn_cases import small_env, strip_timing, TINY
 
@@ -53,7 +53,7 @@ def test_bad_checkpoints_raise_clear_errors_and_never_clobber_the_last_good_one(
 def test_checkpoint_files_refuse_unloadable_states_and_get_a_normal_mode(tmp_path):
     import os
 
-    from portdock import checkpoint
+    from portdock.learn import checkpoint
 
     path = checkpoint.save({"kind": "x", "weights": torch.zeros(3)}, tmp_path / "a.pt")
     good = path.read_bytes()

@@ -3,7 +3,7 @@
 import numpy as np
 import pytest
 
-from portdock import PortDockingEnv, maps
+from portdock import PortDockingEnv, world
 from portdock.validate import as_model, check_rng, positive_int
 
 
@@ -23,7 +23,7 @@ def test_check_rng_takes_a_generator_or_makes_one():
 
 
 def test_as_model_unwraps_envs_and_passes_models():
-    env = PortDockingEnv(maps.training_harbour())
+    env = PortDockingEnv(world.training_harbour())
     import gymnasium as gym
 
     wrapped = gym.wrappers.TimeLimit(env, 10)

@@ -6,9 +6,9 @@ import pytest
 
 import portdock
 from conftest import SMALL_PORT
-from portdock import BatchedPortEnv, PortDockingEnv, PortMap, maps
+from portdock import BatchedPortEnv, PortDockingEnv, PortMap, world
 from conftest import CORRIDOR_MAP as CORRIDOR
-from portdock import planning
+from portdock import exact
 
 N_ENVS, SEED, M = 8, 123, 30
 
@@ -46,7 +46,7 @@ def _check(out, steps, resets):
 
 @pytest.fixture(scope="module")
 def port():
-    return maps.generate(5, 20, 28)
+    return world.generate(5, 20, 28)
 
 
 def test_batched_agrees_with_single_envs_for_1000_steps(port):
@@ -194,10 +194,10 @@ def test_batched_start_states_exclude_the_berth():
 def test_the_batched_env_takes_the_time_limit_of_a_made_env():
     import gymnasium as gym
 
-    from portdock.env import ENV_ID
+    from portdock.world.env import ENV_ID
 
     made = gym.make(ENV_ID, port_map=CORRIDOR, max_episode_steps=3)
-    assert BatchedPortEnv(made, 2).max_episode_steps == 3 == planning.horizon_of(made, None)
+    assert BatchedPortEnv(made, 2).max_episode_steps == 3 == exact.horizon_of(made, None)
     assert BatchedPortEnv(PortDockingEnv(CORRIDOR), 2).max_episode_steps == 400
 
 

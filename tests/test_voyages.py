@@ -9,8 +9,10 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 import pytest  # noqa: E402
 
-from portdock import maps, voyages  # noqa: E402
-from portdock.model import Rewards  # noqa: E402
+from portdock import world, voyages  # noqa: E402
+from portdock.exact.values import policy_statistics  # noqa: E402
+from portdock.world.env import PortDockingEnv  # noqa: E402
+from portdock.world.model import Rewards  # noqa: E402
 
 
 def _water_distance(port_map, start):
@@ -30,7 +32,7 @@ def _water_distance(port_map, start):
 
 
 def test_a_calm_plan_sails_the_shortest_water_path_and_always_docks():
-    port = maps.training_harbour()
+    port = world.training_harbour()
     plan = voyages.exact_plan(port, "none")
     assert plan.outcome.success.tolist() == [1.0, 1.0] and plan.outcome.collision.tolist() == [0.0, 0.0]
     for start, path in zip(port.starts, plan.paths):
@@ -41,7 +43,7 @@ def test_a_calm_plan_sails_the_shortest_water_path_and_always_docks():
 
 
 def test_voyages_are_reproducible_and_a_windless_policy_crashes_in_the_wind():
-    port = maps.training_harbour()
+    port = world.training_harbour()
     calm = voyages.exact_plan(port, "none")
     windy = voyages.exact_plan(port, "high", "E", rewards=Rewards(collision=-50.0))
     sail = windy.env
@@ -49,8 +51,7 @@ def test_voyages_are_reproducible_and_a_windless_policy_crashes_in_the_wind():
     assert a == voyages.voyages(calm.policy, sail, port.starts[0], 20, seed=3)
     # the share of sampled crashes estimates the exact collision probability of the same policy
     # (about 0.44 from the first start in a high wind blowing east)
-    calm_in_wind = voyages.planning.policy_statistics(voyages.PortDockingEnv(port, wind="high",
-                                                                             wind_direction="E"), calm.policy)
+    calm_in_wind = policy_statistics(PortDockingEnv(port, wind="high", wind_direction="E"), calm.policy)
     assert 0.2 < calm_in_wind.collision[0] < 0.8
     many = voyages.voyages(calm.policy, sail, port.starts[0], 200, seed=0)
     p = calm_in_wind.collision[0]
@@ -75,7 +76,7 @@ def test_collision_share_and_the_drawing_count_the_crashes():
 
 
 def test_draw_plan_titles_the_exact_outcome():
-    port = maps.training_harbour()
+    port = world.training_harbour()
     plan = voyages.exact_plan(port, "medium", "N", depth=2, rewards=Rewards(collision=-50.0))
     fig, ax = plt.subplots()
     voyages.draw_plan(ax, plan, reference=voyages.exact_plan(port, "none").paths)
@@ -85,7 +86,7 @@ def test_draw_plan_titles_the_exact_outcome():
 
 
 def test_draw_chart_draws_one_arrow_per_water_cell_of_the_sampling_grid():
-    port = maps.training_harbour()
+    port = world.training_harbour()
     env = voyages.PortDockingEnv(port, wind="medium", wind_direction="N")
     fig, ax = plt.subplots()
     voyages.draw_chart(ax, env)

@@ -3,7 +3,7 @@
 import numpy as np
 import pytest
 
-from portdock.wind import DIRECTIONS, DRIFT, LEVELS, WindField
+from portdock.world.wind import DIRECTIONS, DRIFT, LEVELS, WindField
 
 
 def test_drift_table_rows_are_distributions_with_the_documented_means():

@@ -1,6 +1,6 @@
 """The Q-network written with torch, the reference its numpy pass is checked against.
 
-:class:`portdock.networks.NumpyQNetwork` is the package's only forward pass; here is the
+:class:`portdock.learn.networks.NumpyQNetwork` is the package's only forward pass; here is the
 same computation in torch (``F.embedding`` for the feature lookup, ``torch.baddbmm`` for
 every layer of every member at once), which autograd differentiates for the tests of the
 hand-written backward pass and of a whole DQN update (``tests/test_networks.py``).
@@ -10,7 +10,7 @@ Imported by the tests, not collected.
 import torch
 import torch.nn.functional as F
 
-from portdock.networks import StackedQNetwork
+from portdock.learn.networks import StackedQNetwork
 
 
 def torch_q_values(net: StackedQNetwork, states) -> torch.Tensor:

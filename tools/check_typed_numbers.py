@@ -42,7 +42,7 @@ ALLOWED: list[tuple[str, str]] = [
     (r"\b0\.5\b(?= by default)", "default innermost expansion penalty"),
     (r"\bcosts? (?:at least )?0\.1\b", "the step cost"),
     (r"\bfive times the step cost", "0.5 / 0.1"),
-    # the book's discount (the near-optimal thresholds are glued from portdock.evaluation)
+    # the book's discount (the near-optimal thresholds are glued from portdock.exact.evaluation)
     (r"\\gamma\s*=\s*0\.99\b|\(1 - 0\.99\)|uses \$0\.99\$|gamma 0\.99\b", "the book's discount"),
     (r"\b0\.01\b(?= of the optimum)", "docking-probability tolerance"),
     (r"\b(three|3) evaluations in a row", "the counting rule"),

@@ -32,7 +32,7 @@ def main(argv=None) -> int:
     130 interrupted)."""
     from .. import threads
     from ..learn.checkpoint import CheckpointError
-    from ..exact.planning import progress_bars
+    from ..exact.cost import progress_bars
 
     argv = list(sys.argv[1:] if argv is None else argv)
     if argv[:1] == ["experiment"]:  # its own options: portdock.experiment

@@ -10,7 +10,7 @@ import math
 from pathlib import Path
 
 
-#: Ports with more water cells than this get :func:`portdock.dqn.large_port_config` by default.
+#: Ports with more water cells than this get :func:`portdock.learn.presets.large_port_config` by default.
 LARGE_WATER = 1_000
 #: Exit status of bad input (as argparse uses).
 EXIT_BAD_INPUT = 2
@@ -152,14 +152,14 @@ def _add_task_args(sp) -> None:
 
 def _add_learner_args(sp) -> None:
     """The learner's options shared by ``plan`` and ``train``: seed, budget, settings, limits."""
-    from ..exact.planning import MAX_EXACT_CELLS
+    from ..exact.cost import MAX_EXACT_CELLS
 
     sp.add_argument("--seed", type=_seed, default=None, help="training seed (default 0)")
     sp.add_argument("--steps", type=_positive_int, default=None,
                     help="a fixed training budget in env steps (default: train until near-optimal on the exact "
                          "score, at most 60 000 + 100 per water cell)")
     sp.add_argument("--learner", choices=["improved", "dqn", "ddqn", "ddqn_per"], default=None,
-                    help="the learner, with portdock.improved's settings: 'improved' (the paper's: Double DQN "
+                    help="the learner, with portdock.learn.improved's settings: 'improved' (the paper's: Double DQN "
                          "+ PER + the dynamic epsilon of eq. 7 + PBT of 10 members), 'dqn', 'ddqn', 'ddqn_per'; "
                          "default: Double DQN + PER with --preset's settings")
     sp.add_argument("--preset", choices=["auto", "small", "large"], default=None,

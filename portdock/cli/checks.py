@@ -182,7 +182,7 @@ def is_image(path: Path) -> bool:
 
 
 def too_many_cells(args, rows: int, cols: int, what: str, fix: str) -> None:
-    from ..exact.planning import exact_planning_cost
+    from ..exact.cost import exact_planning_cost
 
     cells = rows * cols
     if cells <= args.max_cells:

@@ -25,23 +25,23 @@ def warn_if_the_optimum_does_not_dock(env, scorer, horizon: int) -> float:
     longer episode limit, that is named as the cause (with the flag that changes it);
     otherwise the wind itself makes docking uncertain.
     """
-    from ..exact import planning
+    from ..exact.values import policy_statistics, value_iteration
     from ..world.env import PortDockingEnv
 
-    worst = float(planning.policy_statistics(env, scorer.optimal_policy, horizon=horizon).success.min())
+    worst = float(policy_statistics(env, scorer.optimal_policy, horizon=horizon).success.min())
     if worst >= 0.99:
         return worst
     rewards = env.model.rewards
     why = "the wind makes docking uncertain on this task even for the best policy"
-    longer = planning.policy_statistics(env, scorer.optimal_policy, horizon=4 * horizon).success.min()
+    longer = policy_statistics(env, scorer.optimal_policy, horizon=4 * horizon).success.min()
     if longer > worst + 0.05:
         why = (f"it needs more than the {horizon}-step episode limit; with --max-episode-steps {4 * horizon} "
                f"it docks with probability {longer:.2f}")
     elif rewards.collision > -50:
         harsher = PortDockingEnv(env.port_map, wind=env.wind, expansion_depth=env.expansion_depth,
                                  rewards=dataclasses.replace(rewards, collision=-50.0))
-        policy = planning.value_iteration(harsher, 1.0)[1]
-        alt = float(planning.policy_statistics(env, policy, horizon=horizon).success.min())
+        policy = value_iteration(harsher, 1.0)[1]
+        alt = float(policy_statistics(env, policy, horizon=horizon).success.min())
         if alt > worst + 0.05:
             why = (f"a collision ({rewards.collision:g}) costs less than the expansion penalties on the way in; "
                    f"with --collision -50 the optimum docks with probability {alt:.2f}")
@@ -126,8 +126,10 @@ def _learner(args, task: Task, until: int | None):
 
 def plan(args, task: Task, argv) -> int:
     """The ``plan`` command: train, follow the greedy policy, smooth its path; write JSON and a figure."""
-    from ..exact import planning
-    from ..route import routes
+    from ..exact.values import policy_statistics
+    from ..route.clearance import collides
+    from ..route.repair import plan_route
+    from ..route.turns import turning_points
     from ..route.grid import grid_path as route_grid_path
     from ..learn.checkpoint import atomic_write_text
 
@@ -144,20 +146,20 @@ def plan(args, task: Task, argv) -> int:
     policy = agent.greedy_policies()[best]
     pm = env.port_map
     start = pm.starts[0]
-    stats = planning.policy_statistics(env, policy, horizon=horizon)
+    stats = policy_statistics(env, policy, horizon=horizon)
     grid_path = route_grid_path(env, policy, start, max_steps=horizon)  # a bump against the edge is no move
     success = grid_path[-1] == pm.goal
     route = report = None
     if success:
-        route, report = routes.plan_route(grid_path, pm, min_clearance=args.min_clearance)
+        route, report = plan_route(grid_path, pm, min_clearance=args.min_clearance)
     summary = {
         "map": pm.name, "start": list(start), "goal": list(pm.goal), "wind": args.wind,
         "expansion_depth": env.expansion_depth, "max_episode_steps": horizon,
         "grid_path": [list(map(int, c)) for c in grid_path],
-        "turning_points": [list(map(int, c)) for c in routes.turning_points(grid_path)] if success else [],
+        "turning_points": [list(map(int, c)) for c in turning_points(grid_path)] if success else [],
         "route": np.round(route.points, 4).tolist() if route is not None else [],
         "success": bool(success),
-        "collision_free": bool(route is not None and not routes.collides(route.points, pm.land)),
+        "collision_free": bool(route is not None and not collides(route.points, pm.land)),
         "min_clearance": float(report.clearance) if report is not None else None,
         "min_clearance_m": report.clearance_m if report is not None else None,
         "policy_return": float(stats.returns[0]),

@@ -19,13 +19,13 @@ from .checks import available_memory, block_that_fits, duration_text, gigabytes,
 def load_map(args):
     """The port map of ``--map``, ``--start`` and ``--goal``, its size checked before it is decoded."""
     from ..world import imaging
-    from ..world import maps
-    from ..world.maps import PortMap, PortMapError
+    from ..world.ports import bundled, training_harbour
+    from ..world.portmap import PortMap, PortMapError
 
     if args.map == "bundled":
-        pm = maps.bundled()
+        pm = bundled()
     elif args.map == "training":
-        pm = maps.training_harbour()
+        pm = training_harbour()
     else:
         path = Path(args.map)
         if is_image(path):
@@ -99,7 +99,7 @@ def _config_fields(args) -> dict:
         hints = [f"{u!r} (did you mean {close[0]!r}?)" if (close := difflib.get_close_matches(u, known, 1)) else repr(u)
                  for u in unknown]
         raise CLIError(f"--config {args.config}: unknown config field{'s' if len(unknown) > 1 else ''} "
-                       f"{', '.join(hints)}; the fields are those of portdock.dqn.DQNConfig: "
+                       f"{', '.join(hints)}; the fields are those of portdock.learn.config.DQNConfig: "
                        f"{', '.join(sorted(known))}")
     return fields
 
@@ -141,7 +141,7 @@ def config_from_args(args, port_map, fields=None):
 
 
 def learner_bytes(cfg, members: int, n_states: int) -> int:
-    """Memory a :class:`portdock.dqn.DQN` of ``cfg`` needs for its replay memory and episodes.
+    """Memory a :class:`portdock.learn.dqn.DQN` of ``cfg`` needs for its replay memory and episodes.
 
     Per member and stored transition: state, next state and action (8 bytes each), reward
     (4) and termination (1); prioritized replay adds a sum tree of ``2 * 2^ceil(log2 N)``
@@ -158,7 +158,7 @@ def learner_bytes(cfg, members: int, n_states: int) -> int:
 
 def _check_resources(args, port_map, cfg) -> None:
     """Refuse a learner or a grid that cannot fit in memory; say what exact planning costs."""
-    from ..exact.planning import exact_planning_cost
+    from ..exact.cost import exact_planning_cost
 
     available = available_memory()
     cost = exact_planning_cost(port_map)
@@ -202,10 +202,9 @@ def _check_episode_limit(port_map, horizon: int) -> None:
 
 def _check_clearance(args, port_map) -> None:
     """Refuse a ``--min-clearance`` that the start or the berth cannot have."""
-    from ..route import routes
-
+    from ..route.clearance import clearance
     for what, cell in (("start", port_map.starts[0]), ("berth", port_map.goal)):
-        room = routes.clearance([cell], port_map.land).cells
+        room = clearance([cell], port_map.land).cells
         if args.min_clearance > room + 1e-9:
             raise CLIError(f"--min-clearance {args.min_clearance:g}: the {what} {cell} is only {room:.2f} cells "
                            f"from land, so no route from it can keep {args.min_clearance:g}; give "
@@ -227,7 +226,7 @@ def _check_resume(args, env, cfg, path: Path) -> dict:
     from ..learn import checkpoint as ckpt
     from ..learn.config import DQNConfig
 
-    state = ckpt.load(path, kind="portdock.dqn", task=ckpt.task_fingerprint(env.model), keys=DQN_CHECKPOINT_KEYS)
+    state = ckpt.load(path, kind="portdock.learn.dqn", task=ckpt.task_fingerprint(env.model), keys=DQN_CHECKPOINT_KEYS)
     try:
         saved = DQNConfig.from_json(state["config"])
         seeds = [int(s) for s in state["seeds"].tolist()]

@@ -13,7 +13,7 @@ from typing import NamedTuple
 
 import numpy as np
 
-from ..world.maps import PortMap
+from ..world.portmap import PortMap
 
 __all__ = ["BYTES_PER_STATE", "MAX_EXACT_CELLS", "PROGRESS_DELAY", "PlanningCost", "SWEEP_SECONDS_PER_STATE",
            "SweepProgress", "exact_planning_cost", "progress_bars"]

@@ -5,7 +5,7 @@ For a policy ``pi`` and each start,
     score = (G_pi - G_rand) / (G_star - G_rand),
 
 where ``G`` is the exact expected *undiscounted* episode return of the environment's own
-reward within the time limit (:func:`portdock.planning.policy_statistics` with
+reward within the time limit (:func:`portdock.exact.values.policy_statistics` with
 ``gamma=1``), ``G_star`` the optimal policy's and ``G_rand`` the uniform-random policy's.
 A score of 1 is optimal, 0 is no better than chance. A policy is *near-optimal* when its
 score is at least 0.98 from every start and it docks with probability at least 0.99 (or,
@@ -21,8 +21,9 @@ from typing import NamedTuple
 
 import numpy as np
 
-from . import planning
+from .values import (PolicyStats, evaluate_policy, policy_statistics, policy_statistics_many,
 
+    uniform_policy, value_iteration)
 __all__ = ["Scorer", "Score", "greedy_policy", "first_near_optimal", "NEAR_OPTIMAL_SCORE", "NEAR_OPTIMAL_SUCCESS",
            "CONSECUTIVE"]
 
@@ -63,30 +64,30 @@ class Scorer:
     def __init__(self, env, horizon: int | None = None, optimum_gamma: float = 1.0):
         self.env = env
         self.horizon = horizon
-        self.optimal_values, self.optimal_policy = planning.value_iteration(env, optimum_gamma)
-        self.g_star = planning.evaluate_policy(env, self.optimal_policy, 1.0, horizon)
-        self.g_rand = planning.evaluate_policy(env, planning.uniform_policy(env), 1.0, horizon)
-        optimum = planning.policy_statistics(env, self.optimal_policy, 1.0, horizon)
+        self.optimal_values, self.optimal_policy = value_iteration(env, optimum_gamma)
+        self.g_star = evaluate_policy(env, self.optimal_policy, 1.0, horizon)
+        self.g_rand = evaluate_policy(env, uniform_policy(env), 1.0, horizon)
+        optimum = policy_statistics(env, self.optimal_policy, 1.0, horizon)
         self.success_threshold = np.minimum(NEAR_OPTIMAL_SUCCESS, optimum.success - 0.01)
         if np.any(self.g_star - self.g_rand <= 0):
             raise ValueError("the optimal policy is no better than random here; the score is undefined")
 
     def __call__(self, policy) -> Score:
         """Exact score of a deterministic ``(S,)`` or stochastic ``(S, 4)`` policy."""
-        return self._score(planning.policy_statistics(self.env, policy, 1.0, self.horizon))
+        return self._score(policy_statistics(self.env, policy, 1.0, self.horizon))
 
     def many(self, policies) -> list[Score]:
         """The scores of several policies (``(M, S)``, say one per learner), in one evaluation.
 
         Equal, to the bit, to ``[self(p) for p in policies]``
-        (:func:`portdock.planning.policy_statistics_many`), and several times faster for
+        (:func:`portdock.exact.values.policy_statistics_many`), and several times faster for
         the small ports of the book.
         """
         if len(policies) == 1:  # one policy: the single evaluation, faster on small ports
             return [self(policies[0])]
-        return [self._score(s) for s in planning.policy_statistics_many(self.env, policies, 1.0, self.horizon)]
+        return [self._score(s) for s in policy_statistics_many(self.env, policies, 1.0, self.horizon)]
 
-    def _score(self, stats: planning.PolicyStats) -> Score:
+    def _score(self, stats: PolicyStats) -> Score:
         score = (stats.returns - self.g_rand) / (self.g_star - self.g_rand)
         near = bool(np.all(score >= NEAR_OPTIMAL_SCORE) and np.all(stats.success >= self.success_threshold))
         return Score(score, stats.returns, stats.success, near)

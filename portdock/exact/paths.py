@@ -15,7 +15,7 @@ from scipy import sparse
 from scipy.sparse import csgraph
 
 from ..world.expansion import expansion_layers, layer_penalties
-from ..world.maps import NEIGHBOURS, NoWaterRouteError, PortMap
+from ..world.portmap import NEIGHBOURS, NoWaterRouteError, PortMap
 from ..validate import as_model
 
 from .values import deterministic_actions, horizon_of

@@ -1,4 +1,4 @@
-"""The hyperparameters of :class:`portdock.dqn.DQN`: :class:`DQNConfig` (no torch needed).
+"""The hyperparameters of :class:`portdock.learn.dqn.DQN`: :class:`DQNConfig` (no torch needed).
 
 One dataclass with a docstring per field, checked when it is made, so that a bad
 ``--config`` file or ``dataclasses.replace(config, ...)`` fails at once with one line
@@ -19,7 +19,7 @@ import numpy as np
 from ..validate import check_fields
 from .schedules import EPSILONS, epsilon_checks, epsilon_schedule
 
-__all__ = ["DQNConfig", "POTENTIALS", "TARGETS", "EPSILONS", "FEATURES"]
+__all__ = ["DQNConfig", "POTENTIALS", "TARGETS", "FEATURES"]
 
 #: The shaping potentials :class:`DQNConfig` knows (its ``potential`` field).
 POTENTIALS = ("distance", "chart", "chart_q")
@@ -53,7 +53,7 @@ class DQNConfig:
 
     The fields in the first group default to the paper's Table II; the others are this
     package's choices (Table II's "iterations in model update, 10^4" is read as the PBT
-    interval, see :mod:`portdock.pbt`). The defaults are Double DQN with prioritized
+    interval, see :mod:`portdock.learn.pbt`). The defaults are Double DQN with prioritized
     replay, the paper's learner; ``double=False, prioritized=False`` is plain DQN.
     Chapters vary them with ``dataclasses.replace(config, learning_rate=3e-4)`` or
     :func:`book_config`.
@@ -180,7 +180,7 @@ class DQNConfig:
         return dataclasses.replace(self, **TARGETS[target][1])
 
     def epsilon_schedule(self):
-        """The ε schedule (a callable of the env step) this config describes (:func:`portdock.schedules.epsilon_schedule`)."""
+        """The ε schedule (a callable of the env step) this config describes (:func:`portdock.learn.schedules.epsilon_schedule`)."""
         return epsilon_schedule(self.epsilon, self.epsilon_start, self.epsilon_end, self.epsilon_fraction,
                                 self.total_steps)
 

@@ -1,35 +1,313 @@
-"""DQN, Double DQN and prioritized replay, for several seeds at once: the learner in one place.
+"""The DQN agent: ``M`` learners that act, store transitions and learn side by side.
 
-The learner is split by responsibility, each part readable in one sitting; this module
-gathers their public names (``from portdock.dqn import DQN, book_config``):
+One :class:`DQN` object trains ``M`` independent learners (one per seed, or one per
+Population Based Training member): their environments are one
+:class:`portdock.BatchedPortEnv`, their networks one :class:`StackedQNetwork` (with one
+:class:`StackedAdam`), their replay memories one
+:class:`portdock.learn.prioritized.PrioritizedReplayBuffer` with a member axis, so a step of every
+learner is one batched call of each. Each learner still has its own weights, memory and
+random streams, and its history does not depend on which other learners are stacked
+with it. Acting and learning compute in numpy on the networks' own memory
+(:class:`portdock.learn.networks.NumpyQNetwork`). This is the paper's Algorithm 1:
 
-- :mod:`portdock.learn.config`: :class:`DQNConfig`, the hyperparameters (no torch), with
-  the bootstrapped target as one named choice, ``config.target`` in :data:`TARGETS`
-  (``"double"``: eq. 4, ``"dqn"``: eq. 3, ``"none"``: eq. 2);
-- :mod:`portdock.learn.presets`: :func:`book_config`, :func:`large_port_config`;
-- :mod:`portdock.learn.shaping`: the potentials and look-ahead advice that keep the
-  optimal policy (:func:`distance_potential`, :func:`chart_potential`,
-  :func:`chart_action_values`);
-- :mod:`portdock.learn.agent`: :class:`DQN`, acting and the update of Algorithm 1
-  (targets and gradient step, eqs. 2-4, in :meth:`DQN.td_targets` and :meth:`DQN.update`),
-  and :func:`q_table`;
-- :mod:`portdock.learn.loop`: the training loop with evaluations, callbacks, checkpoints
-  and Ctrl-C (:func:`train_dqn`); :mod:`portdock.learn.state`: the checkpoint's contents.
+- act ε-greedily in ``n_envs`` episodes per learner and store every transition with the
+  maximal priority (line 5, :meth:`DQN.collect`);
+- every iteration, sample a minibatch ``j ~ P(j)`` (line 8), weight it by
+  ``w_j = (N P(j))^-β / max w`` (line 9), compute the TD error with the target of
+  :attr:`DQNConfig.target` (line 10, eqs. 2-4), update the priorities with ``|δ|``
+  (line 11) and take a gradient step on the weighted Huber loss (lines 12-14), all in
+  :meth:`DQN.update`; copy the weights into the target network every
+  ``target_update_period`` updates (line 15).
+
+The loop, its evaluations, callbacks and checkpoints are :mod:`portdock.learn.loop`;
+the saved state is :mod:`portdock.learn.state`.
 
 Introduced in chapter 3, *DQN*; Double DQN in chapter 4, prioritized replay in chapter 5.
 """
 
 from __future__ import annotations
 
-from ..exact.evaluation import first_near_optimal  # re-exported, as before
-from .agent import DQN
-from .config import POTENTIALS, TARGETS, DQNConfig
-from .loop import train_dqn
-from .presets import LARGE_PORT, book_config, large_port_config
-from .qtable import q_table
-from .shaping import chart_action_values, chart_potential, distance_potential
-from .state import CHECKPOINT_KEYS
+import copy
 
-__all__ = ["DQNConfig", "DQN", "train_dqn", "book_config", "large_port_config", "LARGE_PORT", "TARGETS",
-           "first_near_optimal", "distance_potential", "chart_potential", "chart_action_values", "POTENTIALS",
-           "q_table", "CHECKPOINT_KEYS"]
+import numpy as np
+import torch
+
+from ..exact.evaluation import Scorer
+from ..world.vector import BatchedPortEnv
+from . import loop, state
+from .config import DQNConfig
+from .networks import NumpyQNetwork, StackedQNetwork, state_features
+from .optimizer import StackedAdam, flush_denormals
+from .prioritized import PrioritizedReplayBuffer
+from .replay import ReplayBuffer
+from .shaping import shaping_terms
+from .starts import training_starts
+
+__all__ = ["DQN"]
+
+
+class DQN:
+    """``M`` DQN / Double DQN learners trained side by side, one per seed.
+
+    Args:
+        env: a :class:`portdock.PortDockingEnv` (wrapped or not); its map, wind, expansion
+            and reward define the task.
+        config: a :class:`DQNConfig`.
+        seeds: one learner per seed; the same seeds give the identical histories.
+        learning_rates: optional learning rate per learner (PBT); default the config's.
+        scorer: what scores the greedy policies: default a
+            :class:`portdock.exact.evaluation.Scorer` of ``env`` under ``max_episode_steps``; any
+            object with its ``many(policies)``, or a function of one policy.
+    """
+
+    #: the progress bar's label
+    label = "DQN"
+
+    def __init__(self, env, config: DQNConfig, seeds=(0,), learning_rates=None, scorer=None):
+        self.env = env.unwrapped
+        self.config = cfg = config
+        self.seeds = [int(s) for s in seeds]
+        if not self.seeds:
+            raise ValueError("give at least one seed")
+        M, n = len(self.seeds), cfg.n_envs
+        self.members = M
+        self.model = model = self.env.model
+        self.scorer = Scorer(self.env, horizon=cfg.max_episode_steps) if scorer is None else scorer
+        self.envs = BatchedPortEnv(model, M * n, cfg.train_episode_steps or cfg.max_episode_steps,
+                                   start_states=training_starts(model, cfg.exploring_starts, cfg.start_share))
+        env_seeds = [int(np.random.SeedSequence([s, 0, i]).generate_state(1)[0]) for s in self.seeds for i in range(n)]
+        self.states = self.envs.reset(seed=env_seeds).reshape(M, n)
+        self.rngs = [np.random.default_rng([s, 1]) for s in self.seeds]
+        # every learner's replay memory in one (row m is learner m's), each with its own generator
+        replay_rngs = [np.random.default_rng([s, 2]) for s in self.seeds]
+        self.replay = PrioritizedReplayBuffer(cfg.buffer_size, alpha=cfg.alpha, eps=cfg.priority_eps,
+                                              rngs=replay_rngs) if cfg.prioritized else \
+            ReplayBuffer(cfg.buffer_size, rngs=replay_rngs)
+        self._build_networks(model, learning_rates)
+        # shaping: a state potential Φ(s) shapes the training reward; action values Φ(s, a)
+        # ("chart_q") are added to the network's output instead (see portdock.learn.shaping)
+        self.potential, self.advice = shaping_terms(model, cfg)
+        self.epsilon = cfg.epsilon_schedule()
+        self.step = 0  # env steps per learner
+        self.updates = 0
+        self.seconds = 0.0
+        self._loss_sum = np.zeros(M)
+        self._loss_count = 0
+        self.histories = [loop.new_history() for _ in self.seeds]
+
+    def _build_networks(self, model, learning_rates) -> None:
+        """The online and target networks, their optimizer and the numpy views training computes on."""
+        cfg, M = self.config, self.members
+        self.online = StackedQNetwork(state_features(model, cfg.features), self.seeds, cfg.hidden)
+        self.target = copy.deepcopy(self.online)
+        # the target net is frozen between copies (line 15): on small state spaces its values at
+        # every state are one table per copy, cheaper than evaluating it on every minibatch
+        self.tabulate_target = model.n_states <= cfg.target_update_period * cfg.batch_size
+        self._target_table, self._target_version = None, None
+        lr = cfg.learning_rate
+        if learning_rates is not None:
+            lr = torch.as_tensor(learning_rates, dtype=torch.float32).reshape(-1)
+            if lr.numel() != M or not bool(torch.all(torch.isfinite(lr) & (lr > 0))):
+                raise ValueError(f"learning_rates must be {M} positive numbers, one per seed, got "
+                                 f"{lr.tolist()}")
+        self.optimizer = StackedAdam(self.online.parameters(), lr)
+        # the training loop's arithmetic in numpy, on the same memory as the torch modules
+        # (made after the optimizer, whose flat tensor now holds the online weights)
+        self.net, self.target_net = NumpyQNetwork(self.online), NumpyQNetwork(self.target)
+        self._target_params = list(self.target.parameters())  # copies write into these in place
+        self._grads = self.optimizer.numpy_grads()
+        self._rows = np.arange(M)[:, None]  # (M, 1): learner m's row in every (M, B) array
+        self._all_states = np.broadcast_to(np.arange(model.n_states), (M, model.n_states))  # for the tables
+
+    @property
+    def buffers(self) -> list:
+        """Each learner's replay memory as a single :mod:`portdock.learn.replay` buffer (copies).
+
+        Training keeps them in one :attr:`replay`; these are snapshots to inspect or sample
+        from, with copies of the generators, so using them leaves training untouched.
+        """
+        return [self.replay.member(m) for m in range(self.members)]
+
+    # -- acting ----------------------------------------------------------------------
+    def act(self, states: np.ndarray, epsilon: float) -> np.ndarray:
+        """ε-greedy actions ``(M, n)`` for states ``(M, n)``, one batched network call."""
+        q = self.net.q_values(states)
+        actions = (q if self.advice is None else q + self.advice[states]).argmax(axis=-1)
+        # one draw per learner from its own generator: u[0] < ε explores, with action floor(4 u[1])
+        u = np.stack([rng.random((2, states.shape[1])) for rng in self.rngs], axis=1)  # (2, M, n)
+        return np.where(u[0] < epsilon, (4 * u[1]).astype(np.int64), actions)
+
+    def collect(self) -> None:
+        """Step every learner's ``n_envs`` episodes once and store the transitions."""
+        cfg = self.config
+        M, n = self.states.shape
+        actions = self.act(self.states, self.epsilon(self.step))
+        next_states, rewards, terminated, truncated, info = self.envs.step(actions.ravel())
+        final = info["final_state"].reshape(M, n)
+        terminated = terminated.reshape(M, n)
+        rewards = rewards.reshape(M, n)
+        # potential-based shaping, F = γ Φ(s') - Φ(s) with Φ = 0 after termination
+        train_r = rewards + cfg.gamma * self.potential[final] * ~terminated - self.potential[self.states]
+        self.replay.add(self.states, actions, train_r, final, terminated)  # line 5, every learner at once
+        self.step += n
+        ended = (info["episode_length"] > 0).reshape(M, n)
+        for m in np.flatnonzero(ended.any(axis=1)):
+            h = self.histories[m]
+            h["charts/episodic_return"].extend(info["episode_return"].reshape(M, n)[m, ended[m]].tolist())
+            h["charts/episode_step"].extend([self.step] * int(ended[m].sum()))
+        self.states = next_states.reshape(M, n)
+
+    # -- learning --------------------------------------------------------------------
+    def beta(self) -> float:
+        """The importance-weight exponent at the current step."""
+        cfg = self.config
+        if cfg.beta_end is None:
+            return cfg.beta
+        frac = min(1.0, self.step / cfg.total_steps)
+        return cfg.beta + frac * (cfg.beta_end - cfg.beta)
+
+    def target_values(self) -> np.ndarray:
+        """``(M, S, A)`` the target network's Q-values at every state, for every learner.
+
+        The target network changes only when weights are copied into it (Algorithm 1,
+        line 15, or a PBT exploit), so its values form a fixed table between copies:
+        computed again, in one batched call over all states, only after its weights
+        changed (any in-place write by torch bumps their version counters), and looked up
+        per minibatch in :meth:`td_targets`.
+        """
+        version = tuple(p._version for p in self._target_params)
+        if version != self._target_version:
+            self._target_table = self.target_net.q_values(self._all_states)
+            self._target_version = version
+        return self._target_table
+
+    def td_targets(self, rewards, next_states, terminated, q_next_online=None) -> np.ndarray:
+        """Bootstrapped targets ``(M, B)`` of :attr:`DQNConfig.target`: eq. (2), (3) or (4).
+
+        ``rewards``, ``next_states`` and ``terminated`` are ``(M, B)`` arrays;
+        ``q_next_online`` the online net's Q-values at ``next_states`` if already computed
+        (:meth:`update` gets them in the same forward pass as the sampled states).
+        """
+        cfg, target = self.config, self.config.target
+        if q_next_online is None and target != "dqn":
+            q_next_online = self.net.q_values(next_states)
+        if target == "none":
+            q_next = q_next_online  # eq. (2): bootstrap from the online net itself
+        elif self.tabulate_target:
+            q_next = self.target_values()[self._rows, next_states]  # (M, B, A)
+        else:
+            q_next = self.target_net.q_values(next_states)
+        if self.advice is not None:  # the learner's action values are the net's plus the advice
+            a_next = self.advice[next_states]
+            q_next = q_next + a_next
+            q_next_online = None if q_next_online is None else q_next_online + a_next
+        if target == "double":
+            # Double DQN (eq. 4 as the paper's text and Algorithm 1, line 10 read it, see
+            # chapter 4): choose a* with the online net, evaluate it with the target net
+            a_star = q_next_online.argmax(axis=-1)
+            v_next = q_next[self._rows, np.arange(a_star.shape[1]), a_star]
+        else:
+            v_next = q_next.max(axis=-1)  # eq. (3): max over the target net (eq. 2: the online net)
+        return rewards + np.where(terminated, 0.0, cfg.gamma).astype(np.float32) * v_next  # r + γ (1 - done) v'
+
+    def learn(self) -> None:
+        """``updates_per_iteration`` gradient steps, once ``learning_starts`` env steps are taken."""
+        cfg = self.config
+        if self.step >= cfg.learning_starts:
+            for _ in range(cfg.updates_per_iteration):
+                self.update()
+
+    @flush_denormals()  # decaying Adam moments go denormal, and slow
+    def update(self) -> None:
+        """One gradient step for every learner (Algorithm 1, lines 7-15).
+
+        The loss of learner ``m`` is its minibatch mean of ``w_j huber(δ_j)``, with
+        ``δ_j = Q(s_j, a_j) - y_j``: its gradient by ``Q(s_j, a_j)`` is
+        ``w_j clip(δ_j, ±huber_delta) / B``, and :meth:`NumpyQNetwork.backward` carries it
+        to the weights (what ``loss.backward()`` would compute; a test checks they agree).
+        """
+        cfg = self.config
+        B, delta = cfg.batch_size, cfg.huber_delta
+        s = self.replay.sample(B, self.beta())  # lines 8-9: (M, B) arrays, row m from learner m's memory
+        # one forward pass of the online net through the sampled states, and through their
+        # successors too where the target needs the online net there (eq. 4, or eq. 2)
+        online_next = cfg.target != "dqn"
+        outputs = self.net.forward(np.concatenate([s.obs, s.next_obs], axis=1) if online_next else s.obs)
+        q_all = outputs[-1]
+        batch = np.arange(B)
+        q = q_all[self._rows, batch, s.actions]  # Q(s_j, a_j), (M, B)
+        if self.advice is not None:
+            q = q + self.advice[s.obs, s.actions]
+        y = self.td_targets(s.rewards, s.next_obs, s.terminated, q_all[:, B:] if online_next else None)  # line 10
+        td = q - y
+        grad_q = np.zeros((self.members, B, q_all.shape[-1]), dtype=np.float32)
+        grad_q[self._rows, batch, s.actions] = s.weights * np.clip(td, -delta, delta) / B  # importance-weighted
+        self.net.backward(outputs, grad_q, self._grads)  # lines 12-13
+        self.optimizer.clip_grad_norm_(cfg.max_grad_norm)  # per learner
+        self.optimizer.step()  # line 14
+        abs_td = np.abs(td)
+        self.replay.update_priorities(s.indices, abs_td)  # line 11: |delta|
+        huber = np.where(abs_td <= delta, 0.5 * td * td, delta * (abs_td - 0.5 * delta))
+        self._loss_sum += (s.weights * huber).mean(axis=1)
+        self._loss_count += 1
+        self.updates += 1
+        if cfg.target != "none" and self.updates % cfg.target_update_period == 0:
+            self.target.load_state_dict(self.online.state_dict())  # line 15
+
+    # -- values and scores -----------------------------------------------------------
+    def greedy_policies(self) -> np.ndarray:
+        """``(M, S)`` greedy action of every learner in every state."""
+        return self.action_values().argmax(axis=-1)
+
+    def action_values(self) -> np.ndarray:
+        """``(M, S, A)`` every learner's action values at every state (the advice included)."""
+        q = self.net.q_values(self._all_states)
+        return q if self.advice is None else q + self.advice
+
+    def learning_rates(self) -> list[float]:
+        """Each learner's learning rate now."""
+        return [float(lr) for lr in self.optimizer.lr]
+
+    def take_losses(self) -> list[float]:
+        """Each learner's mean weighted Huber loss per update since the last call, and start afresh."""
+        losses = [float(self._loss_sum[m] / max(self._loss_count, 1)) for m in range(self.members)]
+        self._loss_sum[:] = 0.0
+        self._loss_count = 0
+        return losses
+
+    def score_policies(self, policies) -> list:
+        """The exact :class:`portdock.exact.evaluation.Score` of each policy (``(M, S)``, one per learner).
+
+        All in one evaluation (``scorer.many``); a ``scorer`` that is a plain function of
+        one policy is called once per policy.
+        """
+        many = getattr(self.scorer, "many", None)
+        return many(policies) if many is not None else [self.scorer(p) for p in policies]
+
+    # -- the loop and checkpoints (portdock.learn.loop, portdock.learn.state) ------
+    def evaluate(self, sps: float) -> None:
+        """Score every learner's greedy policy exactly and append to its history (:func:`loop.evaluate`)."""
+        loop.evaluate(self, sps)
+
+    def run(self, until: int | None = None, progress: bool = True, **kwargs) -> list[dict]:
+        """Train until ``until`` env steps per learner; see :func:`portdock.learn.loop.run`."""
+        return loop.run(self, until, progress, **kwargs)
+
+    def save(self, path):
+        """Write a checkpoint atomically: the previous file survives any failure."""
+        return state.save(self, path)
+
+    def state_dict(self) -> dict:
+        """Everything :meth:`load` needs to continue training exactly (tensors, numbers, text)."""
+        return state.state_dict(self)
+
+    @classmethod
+    def load(cls, path, env) -> "DQN":
+        """Rebuild a :class:`DQN` from :meth:`save`'s file, for the same task ``env``."""
+        return state.load(cls, path, env)
+
+    @classmethod
+    def from_state_dict(cls, saved: dict, env) -> "DQN":
+        """Rebuild a :class:`DQN` from :meth:`state_dict` (checked by the caller to be for ``env``)."""
+        return state.from_state_dict(cls, saved, env)
+

@@ -36,13 +36,13 @@ from typing import NamedTuple
 
 import numpy as np
 
-from .dqn import DQN, DQNConfig, book_config
+from .dqn import DQN
+from .config import DQNConfig
+from .presets import book_config
 from ..exact.evaluation import first_near_optimal
-from .table2 import TABLE_II, TableRow  # noqa: F401  (the learner's record of Table II)
 from .pbt import PBT, PBTConfig
 
-__all__ = ["LEARNERS", "PAPER_COLLISION", "paper_task", "base_config", "learner_config", "improved_pbt", "TABLE_II",
-           "TableRow", "default_budget", "train", "train_cached", "Trained", "check_learner", "populations_for",
+__all__ = ["LEARNERS", "PAPER_COLLISION", "paper_task", "base_config", "learner_config", "improved_pbt", "default_budget", "train", "train_cached", "Trained", "check_learner", "populations_for",
            "best_learner"]
 
 #: The arms, in the order the book shows them: name -> label.
@@ -64,19 +64,19 @@ def paper_task(port_map=None, wind: str = "medium", wind_seed: int = 0, collisio
     """The paper's task: a port (default the bundled marina) under wind, with the rule's expansion.
 
     Medium wind with its zones drawn at random (``wind_seed``), the expansion depth of
-    :func:`portdock.expansion.choose_depth` unless given, and a collision reward of -50:
+    :func:`portdock.world.expansion.choose_depth` unless given, and a collision reward of -50:
     with the default -10, deep expansion can make crashing optimal (chapter 9 shows it).
     """
-    from ..world import maps
+    from ..world.ports import bundled
     from ..world.env import PortDockingEnv
     from ..world.model import Rewards
 
-    port_map = maps.bundled() if port_map is None else port_map
+    port_map = bundled() if port_map is None else port_map
     return PortDockingEnv(port_map, wind=wind, wind_seed=wind_seed, wind_direction=wind_direction,
                           expansion_depth=expansion_depth, rewards=Rewards(collision=collision))
 
 
-#: The settings every arm shares, as changes to :func:`portdock.dqn.book_config` (see TABLE_II):
+#: The settings every arm shares, as changes to :func:`portdock.learn.presets.book_config` (see TABLE_II):
 #: a (128, 128) network, 2 updates of 64 per step of the 16 episodes, a memory that keeps the
 #: whole budget, ε falling over the first 5 % of it, and the chart's help as windless action
 #: values (``potential="chart_q"``, chapter 8) with half the training episodes starting at the
@@ -128,7 +128,7 @@ class Trained(NamedTuple):
     policies: np.ndarray
     """``(M, S)`` the greedy policy of every learner (member) at the end"""
     histories: list
-    """one :class:`portdock.dqn.DQN` history per learner"""
+    """one :class:`portdock.learn.dqn.DQN` history per learner"""
     best: int
     """the learner whose run counted as near-optimal first (else the best final worst-start score)"""
     seconds: float

@@ -1,7 +1,7 @@
 """The training loop of every learner: evaluations, callbacks, checkpoints, Ctrl-C.
 
 One loop for tabular Q-learning (:class:`portdock.learn.qlearner.QLearner`) and DQN
-(:class:`portdock.dqn.DQN`). :func:`run` alternates the agent's ``collect()`` (one step of
+(:class:`portdock.learn.dqn.DQN`). :func:`run` alternates the agent's ``collect()`` (one step of
 every learner's episodes) and ``learn()`` (eq. 1 on that batch, or DQN's gradient steps),
 scores the greedy policies exactly every ``eval_every`` env steps and once more at the end
 of the budget (:func:`evaluate`, into the one history format of :data:`HISTORY_KEYS`),
@@ -174,6 +174,6 @@ def deferred_interrupt():
 
 def train_dqn(env, config, seeds=(0,), progress: bool = True, **run_kwargs) -> list[dict]:
     """Train one learner per seed side by side and return their histories."""
-    from .agent import DQN
+    from .dqn import DQN
 
     return DQN(env, config, seeds).run(progress=progress, **run_kwargs)

@@ -38,9 +38,7 @@ from torch import nn
 from ..world.env import encode
 from ..world.model import PortModel
 
-from .optimizer import StackedAdam, flush_denormals  # noqa: F401  (their home until they moved)
-
-__all__ = ["state_features", "StackedLinear", "StackedQNetwork", "NumpyQNetwork", "StackedAdam", "flush_denormals"]
+__all__ = ["state_features", "StackedLinear", "StackedQNetwork", "NumpyQNetwork"]
 
 
 def state_features(model: PortModel, kind: str = "fourier", n_frequencies: int = 6) -> np.ndarray:
@@ -48,7 +46,7 @@ def state_features(model: PortModel, kind: str = "fourier", n_frequencies: int =
 
     - ``"coords"``: the scaled row and column.
     - ``"local"``: ``coords`` and the 5 x 5 obstacle / penalty window (see
-      :func:`portdock.env.encode`).
+      :func:`portdock.world.env.encode`).
     - ``"fourier"``: ``local`` plus ``sin`` and ``cos`` of ``pi 2^j x`` for each scaled
       coordinate ``x`` and ``j < n_frequencies`` (with 6, the finest has 32 half-periods
       across the port).
@@ -120,7 +118,7 @@ class NumpyQNetwork:
     Holds numpy views of the network's weights and biases (``Tensor.numpy()`` copies
     nothing), so it always computes with the network's current parameters, and whatever
     writes them (Adam, a target copy, a PBT exploit) is seen at once. It is the network's
-    only forward pass: :class:`portdock.dqn.DQN` acts, builds its targets and tables and
+    only forward pass: :class:`portdock.learn.dqn.DQN` acts, builds its targets and tables and
     scores its policies with it. Its minibatches are a few hundred rows through layers of
     64 to 256 units, where each torch call (and autograd's bookkeeping around it) costs
     more than its arithmetic. :meth:`backward` is the chain rule through :meth:`forward`

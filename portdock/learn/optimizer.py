@@ -1,6 +1,6 @@
 """The optimizer of the stacked Q-networks: Adam with a learning rate per member.
 
-:class:`StackedAdam` steps ``M`` independent networks (:class:`portdock.networks.StackedQNetwork`)
+:class:`StackedAdam` steps ``M`` independent networks (:class:`portdock.learn.networks.StackedQNetwork`)
 as one: member ``m`` only ever sees its own gradients, its own moments and its own
 learning rate, which Population Based Training changes (or copies from another member)
 by writing one entry; :meth:`StackedAdam.clip_grad_norm_` clips each member's gradient on

@@ -29,7 +29,8 @@ import numpy as np
 import torch
 
 from . import checkpoint as ckpt
-from .dqn import DQN, DQNConfig
+from .dqn import DQN
+from .config import DQNConfig
 
 __all__ = ["PBTConfig", "PBT", "truncation_selection", "replay_schedule", "late_moments"]
 
@@ -193,22 +194,22 @@ class PBT:
     def state_dict(self) -> dict:
         """The population's state: its :class:`DQN`'s and PBT's own (config, generator, records)."""
         state = self.agent.state_dict()
-        state.update(kind="portdock.pbt", pbt=json.dumps(dataclasses.asdict(self.pbt)),
+        state.update(kind="portdock.learn.pbt", pbt=json.dumps(dataclasses.asdict(self.pbt)),
                      pbt_rng=json.dumps(self.rng.bit_generator.state), lineage=json.dumps(self.lineage),
                      lr_history=json.dumps(self.lr_history), eval_history=json.dumps(self.eval_history),
                      pbt_last=int(self._last))
         return state
 
     def save(self, path):
-        """Write the population to ``path`` atomically (see :func:`portdock.checkpoint.save`)."""
+        """Write the population to ``path`` atomically (see :func:`portdock.learn.checkpoint.save`)."""
         return ckpt.save(self.state_dict(), path)
 
     @classmethod
     def load(cls, path, env) -> "PBT":
         """Rebuild a population from :meth:`save`'s file, for the same task ``env``."""
-        from .dqn import CHECKPOINT_KEYS
+        from .state import CHECKPOINT_KEYS
 
-        state = ckpt.load(path, kind="portdock.pbt", task=ckpt.task_fingerprint(env.unwrapped.model),
+        state = ckpt.load(path, kind="portdock.learn.pbt", task=ckpt.task_fingerprint(env.unwrapped.model),
                           keys=CHECKPOINT_KEYS + ("pbt", "pbt_rng", "lineage", "lr_history", "eval_history",
                                                   "pbt_last"))
         fields = json.loads(state["pbt"])

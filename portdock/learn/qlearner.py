@@ -1,9 +1,9 @@
 """Tabular Q-learning as a learner of the shared training loop (:mod:`portdock.learn.loop`).
 
 :class:`QLearner` holds the table, its batch of ``n_envs`` episodes and its generator, and
-has the methods :func:`portdock.learn.loop.run` drives, the same as :class:`portdock.dqn.DQN`:
+has the methods :func:`portdock.learn.loop.run` drives, the same as :class:`portdock.learn.dqn.DQN`:
 :meth:`collect` steps every episode once with ε-greedy actions, :meth:`learn` applies eq. (1)
-to that batch (:func:`portdock.qlearning.td_update`), :meth:`evaluate` scores the greedy
+to that batch (:func:`portdock.learn.qlearning.td_update`), :meth:`evaluate` scores the greedy
 policy exactly into the shared history, and :meth:`save` / :meth:`load` checkpoint it so
 that a run continues exactly. It is one learner (``members == 1``); the book runs seeds
 one after another, since a table update is a handful of numpy calls.
@@ -23,7 +23,7 @@ from ..validate import as_model
 from ..world.vector import BatchedPortEnv
 from . import checkpoint as ckpt
 from . import loop
-from .agent import DQN
+from .dqn import DQN
 from .qlearning import QLearningConfig, epsilon_greedy, td_update
 from .starts import training_starts
 
@@ -35,13 +35,13 @@ QLEARNER_CHECKPOINT_KEYS = ("config", "seed", "counters", "seconds", "q", "rng",
 
 
 class QLearner:
-    """One tabular Q-learner on ``config.n_envs`` copies of ``env`` (see :func:`portdock.qlearning.train_q_learning`).
+    """One tabular Q-learner on ``config.n_envs`` copies of ``env`` (see :func:`portdock.learn.qlearning.train_q_learning`).
 
     Args:
         env: a :class:`portdock.PortDockingEnv` (wrapped or not) or its ``PortModel``.
-        config: a :class:`portdock.qlearning.QLearningConfig`.
+        config: a :class:`portdock.learn.qlearning.QLearningConfig`.
         seed: seeds the generator of the actions, the exploring starts and the envs' seeds.
-        scorer: scores the greedy policy: default a :class:`portdock.evaluation.Scorer` of ``env``.
+        scorer: scores the greedy policy: default a :class:`portdock.exact.evaluation.Scorer` of ``env``.
     """
 
     #: the progress bar's label
@@ -121,7 +121,7 @@ class QLearner:
     # -- checkpoints -------------------------------------------------------------------
     def state_dict(self) -> dict:
         """Everything :meth:`load` needs to continue training exactly (tensors, numbers, text)."""
-        return {"kind": "portdock.qlearning", "config": self.config.to_json(), "seed": self.seed,
+        return {"kind": "portdock.learn.qlearning", "config": self.config.to_json(), "seed": self.seed,
                 "task": ckpt.task_fingerprint(self.model), "counters": torch.tensor([self.step, self.updates]),
                 "seconds": self.seconds, "q": torch.from_numpy(self.q.copy()),
                 "rng": json.dumps(self.rng.bit_generator.state), "envs": self.envs.state_dict(),
@@ -135,7 +135,7 @@ class QLearner:
     @classmethod
     def load(cls, path, env, scorer=None) -> "QLearner":
         """Rebuild a :class:`QLearner` from :meth:`save`'s file, for the same task ``env``."""
-        state = ckpt.load(path, kind="portdock.qlearning", task=ckpt.task_fingerprint(as_model(env)),
+        state = ckpt.load(path, kind="portdock.learn.qlearning", task=ckpt.task_fingerprint(as_model(env)),
                           keys=QLEARNER_CHECKPOINT_KEYS)
         self = cls(env, QLearningConfig.from_json(state["config"]), seed=int(state["seed"]), scorer=scorer)
         self.step, self.updates = (int(v) for v in state["counters"])

@@ -8,10 +8,10 @@ env, one batched env step and one batched update of the table, each a handful of
 calls on arrays of ``n_envs``. The learner (:class:`portdock.learn.qlearner.QLearner`)
 trains in the same loop as DQN (:func:`portdock.learn.loop.run`): every ``eval_every`` env
 steps the greedy policy of the table is scored exactly by
-:class:`portdock.evaluation.Scorer`, from the map's real starts on the env's own reward,
+:class:`portdock.exact.evaluation.Scorer`, from the map's real starts on the env's own reward,
 so the learning curve carries no sampling noise, into the same history as DQN's
 (:data:`portdock.learn.loop.HISTORY_KEYS`); callbacks, checkpoints and Ctrl-C work the same
-way. Its hyperparameters follow :class:`portdock.dqn.DQNConfig`'s conventions: ε is a named
+way. Its hyperparameters follow :class:`portdock.learn.config.DQNConfig`'s conventions: ε is a named
 schedule with ``epsilon_start``, ``epsilon_end`` and ``epsilon_fraction``, and the fields are
 checked when the config is made.
 
@@ -51,10 +51,8 @@ from ..validate import check_fields
 from ..world.env import DEFAULT_MAX_EPISODE_STEPS
 from .config import DQNConfig
 from .schedules import ConstantSchedule, LinearSchedule, epsilon_checks
-from .starts import exploring_start_states  # noqa: F401  (part of this module's interface)
 
-__all__ = ["QLearningConfig", "train_q_learning", "td_update", "epsilon_greedy", "steps_to_near_optimal",
-           "exploring_start_states"]
+__all__ = ["QLearningConfig", "train_q_learning", "td_update", "epsilon_greedy", "steps_to_near_optimal"]
 
 _INTEGERS = {"n_envs": 1, "total_steps": 1, "eval_every": 1, "max_episode_steps": 1}
 _NUMBERS = ("alpha", "alpha_end", "alpha_fraction", "gamma", "epsilon_start", "epsilon_end", "epsilon_fraction",
@@ -66,7 +64,7 @@ class QLearningConfig:
     """Hyperparameters of :func:`train_q_learning`; vary with ``dataclasses.replace``.
 
     Checked when made (one line naming the field), with the conventions of
-    :class:`portdock.dqn.DQNConfig`: ε is named (``epsilon``) and shaped by
+    :class:`portdock.learn.config.DQNConfig`: ε is named (``epsilon``) and shaped by
     ``epsilon_start``, ``epsilon_end`` and ``epsilon_fraction``, a constant ε is a linear
     one whose start equals its end, and every field is a number or a name, so a config
     is stored in a checkpoint as JSON.
@@ -93,7 +91,7 @@ class QLearningConfig:
     the same; 0.97 docks, and the optimum for 0.99 scores 0.998 and 0.996"""
     epsilon: str = "linear"
     """the ε schedule over global env steps: "linear", "exponential" or "paper" (eq. 7), as
-    in :class:`portdock.dqn.DQNConfig` (:func:`portdock.schedules.epsilon_schedule`)"""
+    in :class:`portdock.learn.config.DQNConfig` (:func:`portdock.learn.schedules.epsilon_schedule`)"""
     epsilon_start: float = 1.0
     """the exploration rate at step 0"""
     epsilon_end: float = 0.05
@@ -117,7 +115,7 @@ class QLearningConfig:
     """env steps between two exact evaluations of the greedy policy"""
     stop_when_near_optimal: bool = False
     """end training once the greedy policy counts as near-optimal: near-optimal at
-    :data:`portdock.evaluation.CONSECUTIVE` (3) evaluations in a row"""
+    :data:`portdock.exact.evaluation.CONSECUTIVE` (3) evaluations in a row"""
     max_episode_steps: int = DEFAULT_MAX_EPISODE_STEPS
     """the time limit of a training episode (its end is a truncation, not a terminal)"""
 
@@ -202,7 +200,7 @@ def train_q_learning(env, config: QLearningConfig = QLearningConfig(), seed: int
             exploring starts and the seeds of the batched envs. The same seed gives the
             same history (all but the wall-clock entries ``charts/SPS`` and ``eval/seconds``).
         progress: show a ``tqdm.auto`` progress bar.
-        scorer: a :class:`portdock.evaluation.Scorer` of ``env`` to reuse across runs
+        scorer: a :class:`portdock.exact.evaluation.Scorer` of ``env`` to reuse across runs
             (building one runs value iteration); ``None`` builds it.
         run_kwargs: passed to :func:`portdock.learn.loop.run` (``callback``,
             ``checkpoint_path``, ``checkpoint_every``, ``stop``).
@@ -228,7 +226,7 @@ def train_q_learning(env, config: QLearningConfig = QLearningConfig(), seed: int
 def steps_to_near_optimal(history, consecutive: int = CONSECUTIVE) -> int | None:
     """The ``eval/step`` at which the run counts as near-optimal, else ``None``.
 
-    As :func:`portdock.evaluation.first_near_optimal`: the last of the first
+    As :func:`portdock.exact.evaluation.first_near_optimal`: the last of the first
     ``consecutive`` near-optimal evaluations in a row.
     """
     hit = first_near_optimal(history, consecutive)

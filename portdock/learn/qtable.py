@@ -7,7 +7,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from .agent import DQN
+from .dqn import DQN
 
 __all__ = ["q_table"]
 
@@ -15,8 +15,8 @@ __all__ = ["q_table"]
 def q_table(agent, env_or_model=None, member: int | None = None) -> np.ndarray:
     """The action values of every state, on the environment's own reward scale.
 
-    ``agent`` is a :class:`DQN`, a :class:`portdock.pbt.PBT` or anything with a DQN in
-    its ``agent`` attribute (a :class:`portdock.improved.Trained` fresh from training), or
+    ``agent`` is a :class:`DQN`, a :class:`portdock.learn.pbt.PBT` or anything with a DQN in
+    its ``agent`` attribute (a :class:`portdock.learn.improved.Trained` fresh from training), or
     a tabular Q-table ``(S, 4)`` (returned as a float array). For a DQN the values are its
     network's output plus its look-ahead advice Φ(s, a) (``potential="chart_q"``) and plus
     its shaping potential Φ(s) (the net of a state-potential-shaped learner estimates

@@ -8,7 +8,7 @@ and Algorithm 1 of the paper (proportional prioritization of Schaul et al., 2016
 - Algorithm 1, line 9: importance weights ``w_i = (N * P(i))^(-beta)``, normalised by their
   maximum over the sampled batch (as in Schaul et al.), so that the largest is 1.
 
-**One implementation, a member axis.** :class:`portdock.dqn.DQN` trains ``M`` learners
+**One implementation, a member axis.** :class:`portdock.learn.dqn.DQN` trains ``M`` learners
 side by side, each with its own memory. Every array here has a leading member axis
 (row ``m`` is member ``m``'s memory) and every operation is one pass of numpy calls for
 all members; each member draws from its own ``numpy.random.Generator``. A buffer made
@@ -30,9 +30,8 @@ from typing import NamedTuple
 import numpy as np
 
 from ..validate import check_rng, positive_int
-from .sumtree import SumTree
 
-__all__ = ["ReplaySample", "ReplayBuffer", "SumTree", "PrioritizedReplayBuffer"]
+__all__ = ["ReplaySample", "ReplayBuffer"]
 
 
 class ReplaySample(NamedTuple):
@@ -212,7 +211,3 @@ class ReplayBuffer:
         for g, s in zip(self.rngs, rngs):
             g.bit_generator.state = s
 
-
-# the prioritized buffer lives in its own module; it is imported here so that
-# ``portdock.replay.PrioritizedReplayBuffer`` names it as before
-from .prioritized import PrioritizedReplayBuffer  # noqa: E402

@@ -5,7 +5,7 @@ training reward: every policy's value moves by ``-Φ(s)``, so the optimal policy
 same, and the learner fits ``Q* - Φ``, smaller and smoother than ``Q*`` where ``Φ`` is
 a good guess. *Look-ahead advice* (Wiewiora, Cottrell & Elkan, 2003) adds action values
 ``Φ(s, a)`` to the network's output instead. Scores are always taken on the
-environment's own reward. :func:`shaping_terms` gives what a :class:`portdock.dqn.DQN`
+environment's own reward. :func:`shaping_terms` gives what a :class:`portdock.learn.dqn.DQN`
 uses for a config.
 
 Introduced in chapter 3, *DQN* (the distance potential); the chart's potentials in
@@ -48,11 +48,11 @@ def chart_potential(model, gamma: float) -> np.ndarray:
     values ``Q* - Φ`` are just the wind's correction. Policy-invariant like any
     potential; the learner still has to find out what the wind does.
     """
-    from ..exact import planning
+    from ..exact.values import value_iteration
     from ..world.env import PortDockingEnv
 
     calm = PortDockingEnv(model.port_map, wind="none", expansion_depth=model.depth, rewards=model.rewards)
-    values, _ = planning.value_iteration(calm, gamma)
+    values, _ = value_iteration(calm, gamma)
     return values
 
 
@@ -67,11 +67,11 @@ def chart_action_values(model, gamma: float) -> np.ndarray:
     policy is unchanged. Unlike a state potential it also ranks the actions from the
     start, so the untrained learner sails the windless optimum instead of a random walk.
     """
-    from ..exact import planning
+    from ..exact.values import q_value_iteration
     from ..world.env import PortDockingEnv
 
     calm = PortDockingEnv(model.port_map, wind="none", expansion_depth=model.depth, rewards=model.rewards)
-    return planning.q_value_iteration(calm, gamma)
+    return q_value_iteration(calm, gamma)
 
 
 def shaping_terms(model, config) -> tuple[np.ndarray, np.ndarray | None]:

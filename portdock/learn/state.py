@@ -1,9 +1,9 @@
-"""What a :class:`portdock.dqn.DQN` checkpoint holds, and how a DQN is rebuilt from one.
+"""What a :class:`portdock.learn.dqn.DQN` checkpoint holds, and how a DQN is rebuilt from one.
 
 Everything needed to continue training exactly: the config, the seeds, the counters, both
 networks, the optimizer, the replay memories, every generator, the batched environments
 and the histories, as tensors, numbers and text (``torch.load(weights_only=True)`` reads
-it). Files are written atomically by :func:`portdock.checkpoint.save`.
+it). Files are written atomically by :func:`portdock.learn.checkpoint.save`.
 
 Introduced in chapter 3, *DQN*.
 """
@@ -27,7 +27,7 @@ CHECKPOINT_KEYS = ("config", "seeds", "counters", "seconds", "online", "target",
 def state_dict(agent) -> dict:
     """Everything :func:`from_state_dict` needs to continue training ``agent`` exactly."""
     return {
-        "kind": "portdock.dqn",
+        "kind": "portdock.learn.dqn",
         "config": agent.config.to_json(),
         "seeds": torch.tensor(agent.seeds),
         "task": ckpt.task_fingerprint(agent.env.model),
@@ -72,6 +72,6 @@ def save(agent, path):
 
 def load(cls, path, env):
     """A ``cls`` (a :class:`DQN`) rebuilt from :func:`save`'s file, for the same task ``env``."""
-    saved = ckpt.load(path, kind="portdock.dqn", task=ckpt.task_fingerprint(env.unwrapped.model),
+    saved = ckpt.load(path, kind="portdock.learn.dqn", task=ckpt.task_fingerprint(env.unwrapped.model),
                       keys=CHECKPOINT_KEYS)
     return from_state_dict(cls, saved, env)

@@ -1,6 +1,6 @@
 """The sum tree behind prioritized replay: a prefix-sum search in ``O(log N)``, for ``M`` memories at once.
 
-Introduced in chapter 5, *Prioritized replay*: :class:`portdock.replay.PrioritizedReplayBuffer`
+Introduced in chapter 5, *Prioritized replay*: :class:`portdock.learn.prioritized.PrioritizedReplayBuffer`
 keeps ``p_i^alpha`` in its leaves and draws a transition with probability ``P(i)`` of
 eq. (5) by one walk from the root.
 """

@@ -1,4 +1,4 @@
-"""The paper's Table II, value by value: what :mod:`portdock.improved` keeps, changes, and why.
+"""The paper's Table II, value by value: what :mod:`portdock.learn.improved` keeps, changes, and why.
 
 Documentation, not learning code: :func:`portdock.provenance.source_hash` leaves it out.
 Chapter 8 prints it.

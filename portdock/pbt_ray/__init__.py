@@ -1,17 +1,17 @@
 """Population Based Training on Ray Tune: the same algorithm for populations beyond one machine.
 
-:class:`portdock.pbt.PBT` trains the whole population in one stacked network, the right
+:class:`portdock.learn.pbt.PBT` trains the whole population in one stacked network, the right
 choice on one machine. This module runs the same algorithm (the paper's Section III.D)
 on Ray Tune's ``PopulationBasedTraining``, one Tune trial per member, so that 10-80
 members (the paper's range) can spread over a cluster:
 
-- **a trial is one member**: one :class:`portdock.dqn.DQN` learner (any
+- **a trial is one member**: one :class:`portdock.learn.dqn.DQN` learner (any
   :class:`DQNConfig`) with the member's seed and initial rate (drawn as :class:`PBT`
   draws them, step 1); it trains ``interval`` gradient updates per Tune step (step 2)
   and reports *Eval*, the mean of its last 10 episode returns (step 3), with the exact
   score of its greedy policy;
 - **synchronous rounds** (step 4) every ``interval`` updates, the unit of :class:`PBTConfig`;
-- **truncation selection** (step 5) by :func:`portdock.pbt.truncation_selection`, so the
+- **truncation selection** (step 5) by :func:`portdock.learn.pbt.truncation_selection`, so the
   bottom and top 20 % are those of the in-process engine; a bottom member restores the
   donor's checkpoint: weights, target network, Adam's moments and step count, and its
   replay memory (the in-process engine keeps the member's own memory; a checkpoint
@@ -23,7 +23,7 @@ members (the paper's range) can spread over a cluster:
 
 :func:`run` returns a :class:`RayPBT`, a :class:`PBT` record with the same lineage,
 rate history and exact scores before each copy, so ``schedule_of``, ``best_member``,
-:func:`portdock.pbt.late_moments` and the plots of chapter 7 work on it unchanged. Ray
+:func:`portdock.learn.pbt.late_moments` and the plots of chapter 7 work on it unchanged. Ray
 is imported only inside :func:`run`: ``import portdock.pbt_ray`` works without it.
 
 The package has three modules: this one (:func:`run`, the checks, the results files),
@@ -45,7 +45,7 @@ from pathlib import Path
 import numpy as np
 
 from ..learn import checkpoint as ckpt
-from ..learn.dqn import DQNConfig
+from ..learn.config import DQNConfig
 from ..learn.pbt import PBTConfig
 from ..provenance import LEARNING_MODULES
 from ..provenance import source_hash as _source_hash

@@ -1,4 +1,4 @@
-"""The record of a Ray population, in the format of the in-process :class:`portdock.pbt.PBT`.
+"""The record of a Ray population, in the format of the in-process :class:`portdock.learn.pbt.PBT`.
 
 Introduced in chapter 7, *Population Based Training*.
 """
@@ -10,7 +10,7 @@ from types import SimpleNamespace
 
 import numpy as np
 
-from ..learn.dqn import DQNConfig
+from ..learn.config import DQNConfig
 from ..learn.pbt import PBT, PBTConfig
 
 
@@ -25,7 +25,7 @@ class RayPBT(PBT):
 
     ``lineage``, ``lr_history``, ``eval_history`` and ``agent.histories`` have the
     in-process format, so :meth:`PBT.schedule_of`, :meth:`PBT.best_member` and
-    :func:`portdock.pbt.late_moments` apply. :meth:`to_json` / :meth:`from_json` store it.
+    :func:`portdock.learn.pbt.late_moments` apply. :meth:`to_json` / :meth:`from_json` store it.
     """
 
     def __init__(self, pbt: PBTConfig, config: DQNConfig, reports: dict):

@@ -14,7 +14,8 @@ import numpy as np
 import torch
 
 from ..learn import checkpoint as ckpt
-from ..learn.dqn import DQN, DQNConfig
+from ..learn.dqn import DQN
+from ..learn.config import DQNConfig
 from ..learn.pbt import PBTConfig, truncation_selection
 
 INSTALL = "pip install -e '.[ray]' (or pip install -r requirements-ray.txt)"
@@ -91,7 +92,7 @@ def train_round(agent: DQN, c: dict) -> bool:
 
     The trial's rate is written into the optimizer first, so it is the one Adam applies
     (Ray #62173); an evaluation that fell due at the round is made before training, after
-    any copy, as :meth:`portdock.pbt.PBT.run` makes it.
+    any copy, as :meth:`portdock.learn.pbt.PBT.run` makes it.
     """
     cfg = agent.config
     agent.optimizer.lr[0] = c["lr"]

@@ -13,7 +13,7 @@ import matplotlib.pyplot as plt
 import numpy as np
 from matplotlib.colors import ListedColormap
 
-from ..world.maps import PortMap
+from ..world.portmap import PortMap
 from ..world.wind import DIRECTIONS, LEVELS, WindField
 from .style import LAND, LEVEL_COLOURS, MIN_FONT, WATER, axes_or_new, finish_map
 

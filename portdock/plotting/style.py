@@ -7,7 +7,7 @@ from __future__ import annotations
 
 import matplotlib.pyplot as plt
 
-from ..world.maps import PortMap
+from ..world.portmap import PortMap
 
 __all__ = ["COLUMN_INCHES", "SCORE_FLOOR", "MIN_FONT", "WATER", "LAND", "LEVEL_COLOURS",
            "axes_or_new", "finish_map", "use_book_style"]

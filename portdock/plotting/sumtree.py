@@ -16,7 +16,7 @@ __all__ = ["sum_tree_walk", "draw_sum_tree"]
 def sum_tree_walk(nodes, value: float):
     """The root-to-leaf search of a sum tree for ``value``, step by step.
 
-    ``nodes`` is the flat array of :class:`portdock.replay.SumTree` (root at 1, children of
+    ``nodes`` is the flat array of :class:`portdock.learn.sumtree.SumTree` (root at 1, children of
     ``i`` at ``2i`` and ``2i + 1``, leaves at ``n .. 2n - 1`` for ``n`` a power of two).
     Returns ``(leaf, steps)`` with one ``(node, v, left_sum, "left" | "right", v_after)`` per
     level: go left while ``v < left_sum``, else subtract ``left_sum`` and go right. The

@@ -1,6 +1,6 @@
 """The grid path a learned (or optimal) policy sails, cleaned up for route planning.
 
-:func:`portdock.exact.planning.nominal_path` follows a policy's most likely moves cell by
+:func:`portdock.exact.paths.nominal_path` follows a policy's most likely moves cell by
 cell and ends where the vessel docks, collides or comes back to a cell it has visited. A
 move against the chart's edge leaves the vessel where it was, so the path repeats that
 cell; a repeated cell is not a move, and :func:`drop_repeats` removes it. What remains is
@@ -11,7 +11,7 @@ Introduced in chapter 10, *The final route*.
 
 from __future__ import annotations
 
-from ..exact.planning import nominal_path
+from ..exact.paths import nominal_path
 
 __all__ = ["drop_repeats", "grid_path"]
 
@@ -25,7 +25,7 @@ def drop_repeats(path) -> list[tuple[int, int]]:
 def grid_path(env, policy, start=None, max_steps: int | None = None) -> list[tuple[int, int]]:
     """The nominal path of ``policy`` from ``start``, every cell a move (:func:`drop_repeats`).
 
-    Arguments as for :func:`portdock.exact.planning.nominal_path`: ``start`` a cell, an
+    Arguments as for :func:`portdock.exact.paths.nominal_path`: ``start`` a cell, an
     index into the map's starts or None (the first start); ``max_steps`` defaults to the
     environment's time limit. The path docks iff its last cell is the map's berth.
     """

@@ -101,7 +101,7 @@ def plan_route(path, land, min_clearance: float = 0.5, cell_size: float | None =
     achievable. A curve into a pier is never returned.
 
     Args:
-        path: 4-connected ``(row, col)`` cells, e.g. from :func:`portdock.planning.astar`.
+        path: 4-connected ``(row, col)`` cells, e.g. from :func:`portdock.exact.paths.astar`.
         land: boolean land grid or a :class:`PortMap`.
         min_clearance: the least distance to land, in cells.
         cell_size: metres per cell for the report (default: the map's).

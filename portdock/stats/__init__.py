@@ -7,7 +7,7 @@ throughout; ranks and medians then treat it as slower than every run that finish
 two censored runs of one budget as tied.
 
 - :func:`steps_to_threshold` gives, per run, the env steps (or updates, or seconds) at
-  which it first *counts* as near-optimal (:func:`portdock.evaluation.first_near_optimal`,
+  which it first *counts* as near-optimal (:func:`portdock.exact.evaluation.first_near_optimal`,
   3 evaluations in a row), ``inf`` where it never does; :func:`counted_fraction` the share
   of runs that count by each evaluation; :func:`censor` cuts runs of different budgets at
   one common budget.

@@ -11,7 +11,9 @@ import gymnasium as gym
 import numpy as np
 from gymnasium import spaces
 
-from . import maps
+from .portmap import PortMap
+
+from .ports import bundled
 from .expansion import choose_depth, complexity
 from .model import ACTION_NAMES, PortModel, Rewards
 from .wind import WindField, check_level
@@ -83,13 +85,13 @@ class PortDockingEnv(gym.Env):
     The port is a grid of land and water (:class:`portdock.PortMap`) with start cells
     outside the harbour and a berth inside it, after Hou, Er & Liu. The vessel moves one
     cell per step. Wind zones push it downwind after each move; edge expansion surrounds
-    land with graded penalty layers. See :mod:`portdock.model` for the exact dynamics.
+    land with graded penalty layers. See :mod:`portdock.world.model` for the exact dynamics.
 
     ## Action Space
     ``Discrete(4)``: 0 up (north), 1 down (south), 2 left (west), 3 right (east).
 
     ## Observation Space
-    Chosen by ``observation`` (see :func:`portdock.env.encode`): ``"index"`` gives
+    Chosen by ``observation`` (see :func:`portdock.world.env.encode`): ``"index"`` gives
     ``Discrete(H * W)``, the cell ``row * W + col``; ``"coords"`` a ``Box`` of the scaled
     row and column; ``"local"`` the coordinates plus a 5 x 5 window of obstacles and
     penalties (52 floats); ``"onehot"`` a one-hot vector of length ``H * W``.
@@ -119,13 +121,13 @@ class PortDockingEnv(gym.Env):
     ## Arguments
     - ``port_map``: a :class:`portdock.PortMap`; ``None`` is the bundled marina.
     - ``wind``: ``"none"``, ``"low"``, ``"medium"``, ``"high"``, ``"mixed"`` (each zone
-      its own level) or a :class:`portdock.wind.WindField`.
+      its own level) or a :class:`portdock.world.wind.WindField`.
     - ``wind_direction``: ``"E"``, ``"S"``, ``"W"``, ``"N"`` for every zone, or ``None``
       for a seeded direction per zone.
     - ``wind_seed``, ``wind_zones``: seed and number of the Voronoi wind zones.
     - ``expansion_depth``: layers of edge expansion; ``None`` picks it from the wind and
-      the port's complexity (:func:`portdock.expansion.choose_depth`).
-    - ``observation``: the encoding above. ``rewards``: a :class:`portdock.model.Rewards`.
+      the port's complexity (:func:`portdock.world.expansion.choose_depth`).
+    - ``observation``: the encoding above. ``rewards``: a :class:`portdock.world.model.Rewards`.
     - ``render_mode``: ``"ansi"`` (text) or ``"rgb_array"`` (an image of the grid).
     """
 
@@ -133,7 +135,7 @@ class PortDockingEnv(gym.Env):
 
     def __init__(
         self,
-        port_map: maps.PortMap | None = None,
+        port_map: PortMap | None = None,
         wind: str | WindField = "none",
         wind_direction: str | None = None,
         wind_seed: int = 0,
@@ -144,8 +146,8 @@ class PortDockingEnv(gym.Env):
         render_mode: str | None = None,
     ):
         if port_map is None:
-            port_map = maps.bundled()
-        if not isinstance(port_map, maps.PortMap):
+            port_map = bundled()
+        if not isinstance(port_map, PortMap):
             raise TypeError(
                 f"port_map must be a portdock.PortMap (or None for the bundled port), got "
                 f"{type(port_map).__name__}; build one with PortMap.from_image/from_ascii/from_array"

@@ -8,7 +8,7 @@ States are grid cells, numbered ``s = row * W + col``; actions are 0 up, 1 down,
    Into land: a *collision*; the episode ends.
 2. On the berth: *docked*; the episode ends (a moored vessel does not drift).
 3. Otherwise **drift** ``k`` cells downwind, ``k`` drawn from the level of the zone the
-   move ended in (:data:`portdock.wind.DRIFT`), one cell at a time: off the grid it stops
+   move ended in (:data:`portdock.world.wind.DRIFT`), one cell at a time: off the grid it stops
    at the edge, into land it is a collision, onto the berth it docks.
 
 The reward of a step is ``rewards.step`` plus ``rewards.goal`` on docking, plus
@@ -31,7 +31,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from .expansion import expansion_layers, layer_penalties
-from .maps import PortMap
+from .portmap import PortMap
 from .wind import MAX_DRIFT, WindField
 
 __all__ = ["Rewards", "PortModel", "ACTIONS", "ACTION_NAMES"]

@@ -193,7 +193,7 @@ class PortMap:
             block: pixels per cell side; the grid is ``(H // block, W // block)``.
             threshold: gray level splitting land from water; ``None`` uses Otsu's method.
             land: ``"bright"`` if land is lighter than water in the image, else ``"dark"``.
-            land_fraction: the mixed-cell rule, see :func:`portdock.imaging.block_grid`.
+            land_fraction: the mixed-cell rule, see :func:`portdock.world.imaging.block_grid`.
             cell_size: metres per cell, if the image has a known scale.
         """
         gray = imaging.read_grayscale(path)

@@ -1,6 +1,6 @@
 """Many docking episodes advanced in one numpy call: :class:`BatchedPortEnv`.
 
-The batched env reads the exact tables of :class:`portdock.model.PortModel`, so a step
+The batched env reads the exact tables of :class:`portdock.world.model.PortModel`, so a step
 of ``n`` vessels is a handful of array lookups. It reproduces the single
 :class:`portdock.PortDockingEnv` exactly: env ``i`` seeded with ``seeds[i]`` draws the same
 uniform numbers in the same order (one per reset, one per step) as a single env reset
@@ -32,7 +32,7 @@ class BatchedPortEnv:
 
     Args:
         env: a :class:`portdock.PortDockingEnv` (its model, observation encoding and
-            starts are used) or a :class:`portdock.model.PortModel`.
+            starts are used) or a :class:`portdock.world.model.PortModel`.
         n_envs: number of parallel episodes.
         max_episode_steps: the time limit (truncation), as ``TimeLimit`` would apply;
             default the limit of the ``TimeLimit`` wrapping ``env`` (as from
