@@ -24,3 +24,6 @@ parts:
   - caption: Reference
     chapters:
       - file: book/glossary
+  - caption: "Reference: measurements"
+    chapters:
+      - file: book/benchmarks

@@ -35,7 +35,9 @@ the same span (less sensitive to other programs sharing the cores). Medians trea
 that did not get there as slower than every seed that did (a censored sample); a median
 that falls on such a seed is "not reached". Torch runs on ``--threads`` threads (default
 1: on a loaded 2-core machine, two threads spin against each other and the same run takes
-tens of times longer). Nothing is asserted, since timings depend on the machine.
+tens of times longer). Nothing is asserted, since timings depend on the machine. The
+table goes to ``benchmarks/results/convergence.json`` (``convergence_quick.json`` with
+``--quick``; ``--out`` for another file) and the book's page *Benchmarks*.
 """
 
 from __future__ import annotations
@@ -48,10 +50,9 @@ import numpy as np
 import torch
 
 import portdock
+from bench import Record, TimedScorer, censored_median, censored_summary, header, load
+from bench import run_outcome as outcome
 from portdock import world
-from portdock.bench import TimedScorer, censored_median, censored_summary, header, load
-from portdock.bench import table as report_table
-from portdock.bench import run_outcome as outcome
 from portdock.learn.dqn import DQN
 from portdock.learn.presets import LARGE_PORT, book_config
 from portdock.learn.config import DQNConfig
@@ -166,7 +167,9 @@ def main(argv=None) -> None:
     parser.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
                         help="change a DQNConfig field for every DQN learner, e.g. hidden=256,256 (repeatable)")
     parser.add_argument("--threads", type=int, default=1, help="torch.set_num_threads (default 1)")
+    parser.add_argument("--out", help="results file (default benchmarks/results/convergence[_quick].json)")
     args = parser.parse_args(argv)
+    record = Record(__file__, argv, variant="quick" if args.quick else "", out=args.out)
     learners = [x for x in args.learners.split(",") if x]
     for x in learners:
         if x not in LEARNERS:
@@ -182,19 +185,20 @@ def main(argv=None) -> None:
     env = portdock.PortDockingEnv(world.bundled(), wind=WIND)
     model = env.model
     print(header())
-    print(f"map     : {model.port_map.name} {model.shape[0]}x{model.shape[1]}, {len(model.water_states())} water "
-          f"cells, wind {WIND}, expansion depth {model.depth}, starts {model.port_map.starts}")
+    print(record.setting("map", f"{model.port_map.name} {model.shape[0]}x{model.shape[1]}, "
+                                f"{len(model.water_states())} water cells, wind {WIND}, expansion depth {model.depth}, "
+                                f"starts {model.port_map.starts}"))
     base = dqn_config("ddqn_per", budget, args.eval_every, overrides)
-    print(f"DQN     : book_config(total_steps={budget:,}, eval_every={args.eval_every:,}"
-          + "".join(f", {k}={v!r}" for k, v in overrides.items()) + ")")
+    print(record.setting("DQN", f"book_config(total_steps={budget:,}, eval_every={args.eval_every:,}"
+                                + "".join(f", {k}={v!r}" for k, v in overrides.items()) + ")"))
     print(f"          hidden {base.hidden}, lr {base.learning_rate}, batch {base.batch_size}, buffer "
           f"{base.buffer_size:,}, n_envs {base.n_envs}, {base.updates_per_iteration} updates per step of the "
           f"n_envs episodes, target period {base.target_update_period}, shaping {base.shaping} "
           f"({base.potential}), exploring starts {base.exploring_starts}, train episodes "
           f"{base.train_episode_steps}, epsilon {base.epsilon_start}->{base.epsilon_end} over "
           f"{base.epsilon_fraction:.0%} of the budget")
-    print(f"Q-learn : n_envs 128, alpha 0.5 -> 0.05 over 2e6 steps, epsilon 0.1, Q0 0, budget {q_budget:,}, "
-          f"eval every {args.q_eval_every:,}")
+    print(record.setting("Q-learn", f"n_envs 128, alpha 0.5 -> 0.05 over 2e6 steps, epsilon 0.1, Q0 0, budget "
+                                    f"{q_budget:,}, eval every {args.q_eval_every:,}"))
     print(f"counts  : near-optimal at {CONSECUTIVE} evaluations in a row; seeds {list(range(n_seeds))}, each alone\n",
           flush=True)
 
@@ -236,13 +240,12 @@ def main(argv=None) -> None:
                      *(summary_cells(runs, key, kind) for key, kind in (("step", "int"), ("updates", "int"),
                                                                         ("train_s", "s"), ("wall_s", "s"), ("cpu_s", "s"))),
                      best, f"{loads[0]}-{loads[-1]}"))
-    print(report_table(rows, ["learner", "reached", "env steps", "updates", "train s", "wall s", "CPU s",
-                              "best worst-start score @ step (n.r. seeds)", "load"]))
+    notes = []
     for name, runs in table.items():
         if all(not r["reached"] for r in runs):
             b = max(runs, key=lambda r: (r["best"], r["best_mean"]))
-            print(f"{LEARNERS[name][0]}: not reached within {b['end_step']:,} steps by any seed; best worst-start "
-                  f"score {b['best']:.3f} {b['best_scores']} at step {b['best_step']:,}")
+            notes.append(f"{LEARNERS[name][0]}: not reached within {b['end_step']:,} steps by any seed; best "
+                         f"worst-start score {b['best']:.3f} {b['best_scores']} at step {b['best_step']:,}")
     for name in ("ddqn_per", "ddqn_per_large"):
         if name not in table:
             continue
@@ -250,8 +253,16 @@ def main(argv=None) -> None:
         med_s = censored_median([r["wall_s"] if r["reached"] else None for r in runs])
         med_n = censored_median([r["step"] if r["reached"] else None for r in runs])
         verdict = "met" if med_s <= TARGET_SECONDS and med_n <= TARGET_STEPS else "NOT met"
-        print(f"target  : {LEARNERS[name][0]} median <= {TARGET_SECONDS:.0f} s and <= {TARGET_STEPS:,} env steps: "
-              f"{verdict} (median {censored_summary([med_s], 's')} s wall, {censored_summary([med_n])} steps)")
+        notes.append(f"target: {LEARNERS[name][0]} median <= {TARGET_SECONDS:.0f} s and <= {TARGET_STEPS:,} env "
+                     f"steps: {verdict} (median {censored_summary([med_s], 's')} s wall, "
+                     f"{censored_summary([med_n])} steps)")
+    print(record.table(rows, ["learner", "reached", "env steps", "updates", "train s", "wall s", "CPU s",
+                              "best worst-start score @ step (n.r. seeds)", "load"],
+                       title=f"Until the greedy policy counts as near-optimal ({CONSECUTIVE} evaluations in a row), "
+                             f"median [min-max] over {n_seeds} seed(s), each alone; n.r. = not reached",
+                       notes=notes))
+    for note in notes:
+        print(note)
 
     # -- stacked vs alone --------------------------------------------------------------
     for name, results, total in stack_rows:
@@ -276,6 +287,7 @@ def main(argv=None) -> None:
               f"{M} seeds, alone {cpu_k_alone:.2f} s for one (median): {cpu_k_stacked / cpu_k_alone:.2f}x one seed")
         same = sum(a["reached"] == b["reached"] and a.get("step") == b.get("step") for a, b in zip(results, solo))
         print(f"  members that count at the same step as when trained alone (or miss alike): {same}/{M}")
+    print(f"\nwritten to {record.save()}")
 
 if __name__ == "__main__":
     main()

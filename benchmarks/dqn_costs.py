@@ -14,7 +14,10 @@ wall clock to other programs on the cores), best of ``--repeats``::
 An iteration is one collect (16 env steps per learner) and two updates. Also timed: the
 Q-values of every state for every learner (``DQN.action_values``), the table that each
 evaluation scores and each copy into the target network refreshes. Torch runs on one
-thread. Nothing is asserted, since timings depend on the machine.
+thread. Nothing is asserted, since timings depend on the machine. The figures go to
+``benchmarks/results/dqn_costs.json`` (``dqn_costs_bundled.json``, ``dqn_costs_plain.json``, ...
+for ``--port bundled`` and ``--plain``; ``--out`` for another file) and the book's page
+*Benchmarks*.
 """
 
 from __future__ import annotations
@@ -24,6 +27,7 @@ import time
 
 import torch
 
+import bench
 import portdock
 from portdock import world
 from portdock.learn.dqn import DQN
@@ -60,18 +64,31 @@ def main(argv=None) -> None:
     parser.add_argument("--plain", action="store_true", help="DQN with uniform replay instead of Double DQN + PER")
     parser.add_argument("--iters", type=int, default=300, help="calls timed per repeat (default 300)")
     parser.add_argument("--repeats", type=int, default=5, help="timed repeats, the best is shown (default 5)")
+    parser.add_argument("--out", help="results file (default benchmarks/results/dqn_costs[_PORT][_plain].json)")
     args = parser.parse_args(argv)
+    variant = "_".join(v for v in ("bundled" if args.port == "bundled" else "", "plain" if args.plain else "") if v)
+    record = bench.Record(__file__, argv, variant=variant, out=args.out)
     torch.set_num_threads(1)
     port_map = world.training_harbour() if args.port == "harbour" else world.bundled()
     env = portdock.PortDockingEnv(port_map, wind="medium")
     changes = {"double": False, "prioritized": False} if args.plain else {}
     cfg = book_config(total_steps=100_000, **changes)
     name = "DQN" if args.plain else "Double DQN + PER"
+    print(bench.header())
+    print(record.setting("run", f"{name}, {args.port}, {args.iters} calls timed per repeat, best of {args.repeats} "
+                                "by CPU time"))
+    rows = []
     for m in args.members:
         c, u, t = costs(env, cfg, m, args.iters, args.repeats)
         it = c + cfg.updates_per_iteration * u
         print(f"{name}, {args.port}, M={m}: collect {c:.3f} ms, update {u:.3f} ms, iteration {it:.3f} ms "
               f"({it / m:.3f} ms per learner); all-state table {t:.3f} ms", flush=True)
+        rows.append((name, args.port, m, c, u, it, it / m, t))
+    print()
+    print(record.table(rows, ["learner", "port", "M", "collect ms", "update ms", "iteration ms", "per learner ms",
+                              "all-state table ms"], [None, None, "d", ".3f", ".3f", ".3f", ".3f", ".3f"],
+                       title=f"CPU ms per call ({cfg.updates_per_iteration} updates per iteration)"))
+    print(f"\nwritten to {record.save()}")
 
 
 if __name__ == "__main__":

@@ -5,6 +5,9 @@ Everything runs on the bundled marina (``portdock.world.ports.bundled()``) under
     python benchmarks/env_throughput.py           # full run (about a minute)
     python benchmarks/env_throughput.py --quick   # short run (a few seconds)
 
+The figures go to ``benchmarks/results/env_throughput.json`` (``_quick`` with ``--quick``;
+``--out`` for another file) and the book's page *Benchmarks*.
+
 Each figure is the best of ``--repeats`` timed runs (``time.perf_counter``) after one
 untimed warm-up. Actions are drawn up front so that only the environment is timed. The
 targets are printed next to the figures for comparison; nothing is asserted, since
@@ -20,8 +23,8 @@ import time
 import gymnasium as gym
 import numpy as np
 
+import bench
 import portdock
-from portdock import bench
 from portdock import BatchedPortEnv
 from portdock.exact.values import policy_statistics, value_iteration
 
@@ -81,7 +84,9 @@ def main(argv=None) -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--quick", action="store_true", help="a short run (fewer steps)")
     parser.add_argument("--repeats", type=int, default=3, help="timed repeats per figure (best is kept)")
+    parser.add_argument("--out", help="results file (default benchmarks/results/env_throughput[_quick].json)")
     args = parser.parse_args(argv)
+    record = bench.Record(__file__, argv, variant="quick" if args.quick else "", out=args.out)
     scale = 0.1 if args.quick else 1.0
     single_steps = int(200_000 * scale)
     batched_calls = int(20_000 * scale)
@@ -90,9 +95,10 @@ def main(argv=None) -> None:
     model = env.unwrapped.model
     port_map = model.port_map  # port_map=None in gym.make: the bundled map
     print(bench.header(packages=f"gymnasium {gym.__version__}"))
-    print(f"map     : {port_map.name} {model.shape[0]}x{model.shape[1]} ({model.n_states} states), "
-          f"wind {WIND}, expansion depth {model.depth}")
-    print(f"run     : {'quick' if args.quick else 'full'}, best of {args.repeats} after a warm-up\n")
+    print(record.setting("map", f"{port_map.name} {model.shape[0]}x{model.shape[1]} ({model.n_states} states), "
+                                f"wind {WIND}, expansion depth {model.depth}"))
+    print(record.setting("run", f"{'quick' if args.quick else 'full'}, best of {args.repeats} after a warm-up"))
+    print()
 
     rows = []  # (what, figure, unit, target)
     rate = single_env_rate(env, single_steps, args.repeats)
@@ -117,7 +123,8 @@ def main(argv=None) -> None:
     rows.append((f"policy_statistics (optimal policy, horizon {HORIZON})", seconds, "s", ""))
 
     cells = [(what, f"{value:,.0f}" if unit != "s" else f"{value:.3f}", unit, target) for what, value, unit, target in rows]
-    print(bench.table(cells, ["benchmark", "measured", "unit", "target"]))
+    print(record.table(cells, ["benchmark", "measured", "unit", "target"]))
+    print(f"\nwritten to {record.save()}")
 
 
 if __name__ == "__main__":

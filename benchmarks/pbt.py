@@ -26,19 +26,21 @@ per member):
     python benchmarks/pbt.py --quick      # 4 members, 1 population, 4 000 steps
     python benchmarks/pbt.py --port bundled --cost-only --steps 20000 --repeats 1   # the marina
 
-Torch runs on one thread. Nothing is asserted, since timings depend on the machine.
+Torch runs on one thread. Nothing is asserted, since timings depend on the machine. The
+figures go to ``benchmarks/results/pbt.json`` (``pbt_quick.json``, ``pbt_bundled_cost.json``,
+... for ``--quick``, ``--port bundled`` and ``--cost-only``; ``--out`` for another file) and
+the book's page *Benchmarks*.
 """
 
 from __future__ import annotations
 
 import argparse
-import os
-import platform
 import time
 
 import numpy as np
 import torch
 
+import bench
 from portdock import PortDockingEnv, world
 from portdock.learn import improved
 from portdock.learn.dqn import DQN
@@ -67,7 +69,11 @@ def main(argv=None) -> None:
                         help="'bundled': the paper's task on the marina with the improved learner's settings "
                              "(portdock.learn.improved) instead of the book's on the training harbour")
     parser.add_argument("--cost-only", action="store_true", help="print the cost figure only")
+    parser.add_argument("--out", help="results file (default benchmarks/results/pbt[_quick][_bundled][_cost].json)")
     args = parser.parse_args(argv)
+    variant = "_".join(v for v, on in (("quick", args.quick), ("bundled", args.port == "bundled"),
+                                       ("cost", args.cost_only)) if on)
+    record = bench.Record(__file__, argv, variant=variant, out=args.out)
     if args.quick:
         args.members, args.seeds, args.steps, args.repeats = 4, 1, 4_000, 1
     torch.set_num_threads(1)
@@ -79,9 +85,10 @@ def main(argv=None) -> None:
         env = PortDockingEnv(world.training_harbour(), wind="medium")
         config = book_config(total_steps=args.steps)
         where = "training harbour"
-    print(f"portdock PBT benchmark: {platform.processor() or platform.machine()}, {os.cpu_count()} cores, "
-          f"torch {torch.__version__} on 1 thread; {where}, medium wind, {args.steps:,} env steps "
-          f"per member, interval {args.interval} updates\n")
+    print(bench.header())
+    print(record.setting("task", f"{where}, medium wind, {args.steps:,} env steps per member, interval "
+                                 f"{args.interval} updates"))
+    print()
 
     # 1. cost: one agent, then the population, the same steps and updates per member; after
     # an untimed warm-up run, the fastest of --repeats runs of each (fresh objects each time)
@@ -97,12 +104,16 @@ def main(argv=None) -> None:
     one, pop = ones[0], pops[0]
     assert pop.agent.updates == one.updates
     w1, c1, wp, cp = min(w1), min(c1), min(wp), min(cp)
-    print(f"cost, {one.updates} updates per member, fastest of {args.repeats} runs each:")
-    print(f"  one agent          {w1:7.1f} s wall {c1:7.1f} s CPU")
-    print(f"  {args.members:2d} members (PBT)  {wp:7.1f} s wall {cp:7.1f} s CPU   "
-          f"= {wp / w1:.2f}x one agent's wall time (target <= {TARGET:g}x), "
-          f"{args.members * w1 / wp:.1f}x faster than {args.members} agents one after another\n")
+    print(record.table(
+        [("one agent", w1, c1, "1.00x", "1.00x", ""),
+         (f"{args.members} members (PBT)", wp, cp, f"{wp / w1:.2f}x", f"{cp / c1:.2f}x", f"<= {TARGET:g}x")],
+        ["run", "wall s", "CPU s", "wall vs one", "CPU vs one", "target"], [None, ".1f", ".1f", None, None, None],
+        title=f"Cost: {one.updates} updates per member, fastest of {args.repeats} runs each",
+        notes=[f"{args.members} members are {args.members * w1 / wp:.1f}x faster than {args.members} agents "
+               "one after another."]))
+    print(f"{args.members * w1 / wp:.1f}x faster than {args.members} agents one after another\n")
     if args.cost_only:
+        print(f"written to {record.save()}")
         return
 
     # 2. reach: PBT (paper's ranking), PBT (exact ranking) and the fixed-rate grid
@@ -117,18 +128,22 @@ def main(argv=None) -> None:
                    learning_rates=torch.tensor(rates, dtype=torch.float32))
         grid.run(progress=False)
         rows["grid"].append(grid)
-    print(f"reach: late score of the members (median over {ROUNDS} late rounds, before copies, and the end; "
-          f"worse start), {args.members} members per arm")
-    print(f"{'arm':12s} {'population':>10s} {'best':>7s} {'median':>7s} {'worst':>7s} {'near-optimal, late':>19s}")
+    reach = []
     for arm, runs in rows.items():
         views = [late_moments(r, rows["PBT, exact"][i].eval_history["updates"][-ROUNDS:]) for i, r in enumerate(runs)]
         for seed, (scores, flags) in enumerate(views):
             s = np.median(scores, axis=1)
-            print(f"{arm:12s} {seed:10d} {s.max():7.3f} {np.median(s):7.3f} {s.min():7.3f} {flags.mean():19.0%}")
+            reach.append((arm, str(seed), s.max(), np.median(s), s.min(), f"{flags.mean():.0%}"))
         all_s = np.concatenate([np.median(v[0], axis=1) for v in views])
-        print(f"{arm:12s} {'all':>10s} {all_s.max():7.3f} {np.median(all_s):7.3f} {all_s.min():7.3f} "
-              f"{np.mean([v[1].mean() for v in views]):19.0%}")
+        reach.append((arm, "all", all_s.max(), np.median(all_s), all_s.min(),
+                      f"{np.mean([v[1].mean() for v in views]):.0%}"))
+    print(record.table(reach, ["arm", "population", "best", "median", "worst", "near-optimal, late"],
+                       [None, None, ".3f", ".3f", ".3f", None],
+                       title=f"Reach: late score of the members (median over {ROUNDS} late rounds, before copies, "
+                             f"and the end; worse start), {args.members} members per arm",
+                       notes=[f"Grid rates: {np.array2string(rates, precision=5)}."]))
     print(f"\ngrid rates: {np.array2string(rates, precision=5)}")
+    print(f"\nwritten to {record.save()}")
 
 
 if __name__ == "__main__":

@@ -13,6 +13,9 @@ alpha = beta = 0.5; observations of 52 float32 features. Compared are
     python benchmarks/replay.py           # full run (about half a minute)
     python benchmarks/replay.py --quick   # short run (a few seconds)
 
+The figures go to ``benchmarks/results/replay.json`` (``_quick`` with ``--quick``; ``--out``
+for another file) and the book's page *Benchmarks*.
+
 Each figure is the best of ``--repeats`` timed runs after one untimed warm-up, by the
 wall clock (``time.perf_counter``) and by the process's CPU time (``time.process_time``,
 less sensitive to other programs sharing the cores, but it counts every thread); TD
@@ -28,7 +31,7 @@ import time
 
 import numpy as np
 
-from portdock.bench import best_of, header, table
+from bench import Record, best_of, header
 from portdock.learn.prioritized import PrioritizedReplayBuffer
 from portdock.learn.replay import ReplayBuffer
 
@@ -119,7 +122,9 @@ def main(argv=None) -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--quick", action="store_true", help="a short run (fewer calls)")
     parser.add_argument("--repeats", type=int, default=5, help="timed repeats (best is kept)")
+    parser.add_argument("--out", help="results file (default benchmarks/results/replay[_quick].json)")
     args = parser.parse_args(argv)
+    record = Record(__file__, argv, variant="quick" if args.quick else "", out=args.out)
     n_calls = 2_000 if args.quick else 20_000
     repeats = 3 if args.quick else args.repeats
 
@@ -137,10 +142,11 @@ def main(argv=None) -> None:
         buffer.update_priorities(np.arange(CAPACITY), rng.standard_normal(CAPACITY))
 
     print(header())
-    print(f"setting : capacity {CAPACITY:,} (full), batch {BATCH}, obs {N_FEATURES} float32, "
-          f"alpha {ALPHA}, beta {BETA}")
-    print(f"run     : {'quick' if args.quick else 'full'}, {n_calls:,} calls, best of {repeats} "
-          f"after a warm-up\n")
+    print(record.setting("setting", f"capacity {CAPACITY:,} (full), batch {BATCH}, obs {N_FEATURES} float32, "
+                                    f"alpha {ALPHA}, beta {BETA}"))
+    print(record.setting("run", f"{'quick' if args.quick else 'full'}, {n_calls:,} calls, best of {repeats} "
+                                f"after a warm-up"))
+    print()
 
     rows = [("portdock PrioritizedReplayBuffer (sum tree)",
              rate(ours, td_pool, n_calls, repeats), f">= {TARGET:,}"),
@@ -154,10 +160,12 @@ def main(argv=None) -> None:
 
     cells = [(what, calls, 1e6 / calls, f"{calls / rows[0][1][0]:.2f}x", per_cpu_s, target)
              for what, (calls, per_cpu_s), target in rows]
-    print(table(cells, ["sample(32) + update_priorities(32)", "calls/s", "us/call", "vs ours", "calls/CPU-s", "target"],
-                [None, ",.0f", ".1f", None, ",.0f", None]))
-    if not isinstance(torchrl, tuple):
-        print(f"\n{torchrl}")
+    notes = [] if isinstance(torchrl, tuple) else [torchrl]
+    print(record.table(cells, ["sample(32) + update_priorities(32)", "calls/s", "us/call", "vs ours", "calls/CPU-s",
+                               "target"], [None, ",.0f", ".1f", None, ",.0f", None], notes=notes))
+    for note in notes:
+        print(f"\n{note}")
+    print(f"\nwritten to {record.save()}")
 
 
 if __name__ == "__main__":

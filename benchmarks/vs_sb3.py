@@ -53,9 +53,9 @@ import torch
 
 import portdock
 from portdock import world, stats
-from portdock.bench import TimedScorer, censored_median, censored_summary, header, load
-from portdock.bench import table as table_text
-from portdock.bench import run_outcome as outcome
+from bench import TimedScorer, censored_median, censored_summary, header, load
+from bench import run_outcome as outcome
+from bench import table as table_text
 from portdock.learn.dqn import DQN
 from portdock.learn.presets import book_config
 from portdock.learn.shaping import chart_potential, distance_potential

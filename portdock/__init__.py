@@ -14,7 +14,7 @@ The package behind the book, shaped like it:
 - at the top: :mod:`portdock.plotting`, :mod:`portdock.stats`, :mod:`portdock.voyages`, the
   command line :mod:`portdock.cli`, :mod:`portdock.experiment` and its results files
   :mod:`portdock.results`, :mod:`portdock.cache`,
-  :mod:`portdock.provenance`, :mod:`portdock.bench`, :mod:`portdock.threads`.
+  :mod:`portdock.provenance`, :mod:`portdock.threads`.
 
 Each module has one name, its home in a subpackage; each subpackage's ``__init__`` gathers
 the names a reader imports (``from portdock.world import bundled``).
