@@ -27,7 +27,7 @@ def test_the_table_reads_the_known_counts_of_a_results_file():
     rows = tool.rows()
     ports = [r for r in rows if r[4] == "`results/unseen_ports.json`"]
     data = json.loads((ROOT / "results" / "unseen_ports.json").read_text())["ports"].values()
-    assert ports == [("20 generated ports, CLI defaults", "improved learner",
+    assert ports == [(f"{len(data)} generated ports, CLI defaults", "improved learner",
                       f"{sum(p['reached'] for p in data)} of {len(data)} ports", "-", "`results/unseen_ports.json`")]
     assert {r[4] for r in rows} >= {f"`results/{n}.json`" for n in ("paper_experiment", "eq7", "help_none")}
     text = f"before\n{tool.BEGIN}\nold\n{tool.END}\nafter"

@@ -52,7 +52,7 @@ def rows(folder: Path = ROOT / "results") -> list[tuple[str, str, str, str, str]
                 out.append((what, s["label"], f"{s['reached']} of {s['runs']}", _steps(s["median_steps"]),
                             f"`results/{name}.json`"))
     ports = json.loads((folder / "unseen_ports.json").read_text())["ports"].values()
-    out.append(("20 generated ports, CLI defaults", "improved learner", f"{sum(p['reached'] for p in ports)} of "
+    out.append((f"{len(ports)} generated ports, CLI defaults", "improved learner", f"{sum(p['reached'] for p in ports)} of "
                 f"{len(ports)} ports", "-", "`results/unseen_ports.json`"))
     ray = load_ray(folder / "pbt_ray.json", check_source=False)["populations"]
     ratio = np.median([p["ray"]["seconds"] / p["in_process"]["seconds"] for p in ray])
