@@ -27,9 +27,9 @@ Introduced in chapter 8, *The improved learner on the marina*.
 
 from __future__ import annotations
 
-import argparse
 import dataclasses
 import json
+import os
 import sys
 import time
 from pathlib import Path
@@ -224,59 +224,48 @@ def _run_unit(spec: ExperimentSpec, env, arm: str, seeds: list, path: Path, chec
     return unit
 
 
-def _parser() -> argparse.ArgumentParser:
-    p = argparse.ArgumentParser(prog="python -m portdock experiment",
-                                description="Run (or resume) the paper's convergence experiment and write "
-                                            "one results file.")
-    p.add_argument("name", nargs="?", default="paper", choices=["paper"], help="the experiment (only 'paper')")
-    p.add_argument("--seeds", type=int, default=10, help="learners per baseline arm (default 10)")
-    p.add_argument("--populations", type=int, default=2, help="PBT populations of the improved learner (default 2)")
-    p.add_argument("--members", type=int, default=10, help="members per population (default 10)")
-    p.add_argument("--budget", type=int, default=None, help="env steps per learner (default: the port's budget)")
-    p.add_argument("--arms", default=",".join(improved.LEARNERS),
-                   help=f"comma-separated arms (default all: {','.join(improved.LEARNERS)})")
-    p.add_argument("--potential", choices=["chart_q", "chart", "distance", "none"], default=None,
-                   help="the help from the chart (default the preset's)")
-    p.add_argument("--epsilon", choices=["linear", "exponential", "paper"], default=None,
-                   help="the ε schedule of every arm (default each arm's own: eq. 7 for the improved learner)")
-    p.add_argument("--quick", action="store_true", help="3 seeds per arm and one population of 4 members")
-    p.add_argument("--out", type=Path, default=None, help=f"results file (default {DEFAULT_OUT})")
-    p.add_argument("--checkpoint-every", type=int, default=25_000, help="env steps between checkpoints of a unit")
-    p.add_argument("--fresh", action="store_true", help="start over instead of resuming --out")
-    p.add_argument("--no-progress", action="store_true", help="hide the progress bars")
-    return p
-
-
 def main(argv=None, prog: str = "python -m portdock experiment") -> int:
     """The ``experiment`` command; returns the exit status (2 on bad input, one line on stderr).
 
-    ``prog`` is how the command is written in the results' provenance.
+    Every flag, the results file and the memory of the largest unit are checked first
+    (:func:`portdock.cli.experiment_args.experiment_args`); ``prog`` is how the command is written in the
+    results' provenance and in ``--help``.
     """
-    import torch
+    from .cli.args import EXIT_BAD_INPUT, EXIT_INTERRUPTED, CLIError
+    from .cli.commands import one_line
+    from .cli.experiment_args import experiment_args
 
     argv = list(sys.argv[1:] if argv is None else argv)
-    args = _parser().parse_args(argv)
-    torch.set_num_threads(1)
     try:
-        if args.quick:
-            args.seeds, args.populations, args.members = 3, 1, 4
+        args = experiment_args(argv, prog)
+        import torch
+
+        torch.set_num_threads(1)
         spec = ExperimentSpec(seeds=args.seeds, populations=args.populations, members=args.members,
-                              budget=args.budget, arms=tuple(a for a in args.arms.split(",") if a),
-                              potential=args.potential, epsilon=args.epsilon)
-        if args.checkpoint_every < 1:
-            raise ValueError(f"--checkpoint-every must be a positive number of env steps, got {args.checkpoint_every}")
-        out = args.out or (DEFAULT_OUT.with_name("paper_experiment_quick.json") if args.quick else DEFAULT_OUT)
-        if out.exists() and out.is_dir():
-            raise ValueError(f"--out {out} is a folder; give a file name such as results/paper_experiment.json")
+                              budget=args.budget, arms=args.arms, potential=args.potential, epsilon=args.epsilon)
         t0 = time.perf_counter()
-        results = run_experiment(spec, out, args.checkpoint_every, progress=not args.no_progress,
+        results = run_experiment(spec, args.out, args.checkpoint_every, progress=not args.no_progress,
                                  argv=[prog, *argv], fresh=args.fresh)
     except KeyboardInterrupt as err:
         print(f"portdock: interrupted ({err or 'Ctrl-C'}); run the same command again to resume", file=sys.stderr)
-        return 130
-    except (ValueError, OSError) as err:
-        print(f"portdock: error: {err}", file=sys.stderr)
-        return 2
-    print(f"wrote {out} in {time.perf_counter() - t0:.0f} s")
+        return EXIT_INTERRUPTED
+    except (CLIError, ValueError) as err:  # ValueError: ResultsError, CheckpointError, the spec's own checks
+        print(f"portdock: error: {one_line(err)}", file=sys.stderr)
+        return EXIT_BAD_INPUT
+    except MemoryError as err:  # the estimate let it through; still one line
+        print(f"portdock: error: out of memory ({one_line(err)}); lower --seeds or --members", file=sys.stderr)
+        return EXIT_BAD_INPUT
+    except OSError as err:  # a disk that fills up, a folder removed during the run, ...
+        where = f" {err.filename}:" if getattr(err, "filename", None) else ""
+        print(f"portdock: error:{where} {err.strerror or one_line(err)}; the units already finished are kept in "
+              "--out", file=sys.stderr)
+        return 1
+    except Exception as err:  # a bug: one line, and the traceback on request
+        if os.environ.get("PORTDOCK_TRACEBACK"):
+            raise
+        print(f"portdock: internal error: {type(err).__name__}: {one_line(err)} (set PORTDOCK_TRACEBACK=1 to "
+              "see where)", file=sys.stderr)
+        return 1
+    print(f"wrote {args.out} in {time.perf_counter() - t0:.0f} s")
     print(format_summary(summarize(results)))
     return 0

@@ -3,6 +3,8 @@
 ``plan`` trains a Double DQN + PER learner on a port (the bundled marina, an image or an
 ASCII file), follows its greedy policy from a start, smooths the grid path into a route
 and writes a figure and a JSON summary. ``train`` trains with checkpoints and can resume.
+``experiment`` runs the paper's convergence experiment (:func:`portdock.experiment.main`),
+its flags checked under the same contract by :mod:`portdock.cli.experiment_args`.
 
 Every flag, path and value is checked before anything expensive starts (:func:`validate`,
 then :func:`prepare`): a bad one ends with one line saying what is wrong and how to fix
@@ -36,6 +38,13 @@ def main(argv=None) -> int:
 
     argv = list(sys.argv[1:] if argv is None else argv)
     if argv[:1] == ["experiment"]:  # its own options: portdock.experiment
+        from .experiment_args import experiment_args
+
+        try:  # the torch-free checks first, so that a bad flag is refused before torch loads
+            experiment_args(argv[1:])
+        except CLIError as err:
+            print(f"portdock: error: {one_line(err)}", file=sys.stderr)
+            return EXIT_BAD_INPUT
         from .. import experiment
 
         return experiment.main(argv[1:])

@@ -33,14 +33,17 @@ def _probe_writable(folder: Path, flag: str, shown: Path) -> None:
                        "choose a folder you can write to") from None
 
 
-def _check_output_file(flag: str, path: Path | None) -> None:
-    """An output file: not a folder, not under a file, in a folder that can be written."""
+def _check_output_file(flag: str, path: Path | None, example: str | None = None) -> None:
+    """An output file: not a folder, not under a file, in a folder that can be written.
+
+    ``example`` is the file name suggested inside a folder given instead of a file.
+    """
     if path is None:
         return
     if str(path) in ("", "."):
         raise CLIError(f"{flag}: give a file name")
     if path.is_dir():
-        example = path / ("route.png" if flag == "--out" else "route.json")
+        example = path / (example or ("route.png" if flag == "--out" else "route.json"))
         raise CLIError(f"{flag} {path} is a folder; give a file name inside it, such as {example}")
     if path.exists() and not path.is_file():
         raise CLIError(f"{flag} {path} exists and is not a regular file; give another file name")

@@ -1,0 +1,232 @@
+"""The experiment command's flags, and the checks made before it starts.
+
+``python -m portdock experiment paper`` (:func:`portdock.experiment.main`) keeps the
+command line's contract: every flag, path and size is checked before a learner is built,
+and a bad one ends with one line that names the flag, exit status 2, and nothing written.
+:func:`experiment_args` makes every check without loading torch, so that a refusal takes
+about as long as starting Python: the flags' ranges and combinations, the results file and
+its checkpoints, and the memory the largest unit of work will need, estimated before
+anything is allocated, as ``train`` does (:func:`portdock.cli.task.learner_bytes`).
+
+Part of :mod:`portdock.cli`.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+from pathlib import Path
+
+from .args import MAX_STEPS, CLIError, _Parser, count_text
+from .checks import _check_output_file
+
+#: The arms, as :data:`portdock.learn.improved.LEARNERS` names them (a test checks they match;
+#: kept here so that the flags are checked without loading torch).
+EXPERIMENT_ARMS = ("dqn", "ddqn", "ddqn_per", "improved")
+#: The arms whose learners ``--seeds`` counts (one stacked DQN each).
+BASELINE_ARMS = ("dqn", "ddqn", "ddqn_per")
+#: The default results file, as :data:`portdock.results.DEFAULT_OUT` (a test checks they match).
+DEFAULT_RESULTS = Path("results") / "paper_experiment.json"
+#: The results files' format, as :data:`portdock.results.FORMAT` (a test checks they match).
+RESULTS_FORMAT = 1
+#: Each arm's replay memory as :func:`portdock.learn.improved.learner_config` sets it, the
+#: only settings the memory depends on: transitions per learner, and whether it is
+#: prioritized (a test checks the estimate against the arms' real configs).
+ARM_REPLAY = {"dqn": (300_000, False), "ddqn": (300_000, False), "ddqn_per": (300_000, True),
+              "improved": (300_000, True)}
+#: The results file of ``--quick`` unless ``--out`` is given.
+QUICK_RESULTS = DEFAULT_RESULTS.with_name("paper_experiment_quick.json")
+#: ``--seeds``, ``--populations`` and ``--members`` without ``--quick`` and with it.
+DEFAULT_COUNTS = {"seeds": 10, "populations": 2, "members": 10}
+QUICK_COUNTS = {"seeds": 3, "populations": 1, "members": 4}
+#: Largest ``--seeds`` and ``--members`` accepted (the memory estimate refuses far fewer on most machines).
+MAX_LEARNERS = 10**6
+#: Largest ``--populations`` accepted (the populations train one after another).
+MAX_POPULATIONS = 1_000
+
+EPILOG = f"""\
+--quick is a preset: {QUICK_COUNTS['seeds']} seeds per baseline arm and {QUICK_COUNTS['populations']} \
+population of {QUICK_COUNTS['members']} members, written to
+{QUICK_RESULTS} unless --out is given. It sets --seeds, --populations and
+--members, so giving any of them together with --quick is refused (drop one or the other).
+
+A flag that would have no effect is refused too: --seeds without a baseline arm
+({', '.join(BASELINE_ARMS)}) in --arms, --populations or --members without improved.
+
+Every flag, the results file and the memory the largest unit needs are checked before
+any training; bad input ends with one line naming the flag and exit status 2, and
+nothing is written. An interrupted run continues when the same command is run again."""
+
+
+def _whole_number(text: str) -> int:
+    """Any whole number (its range is checked with the flag's name, after parsing)."""
+    try:
+        return int(text)
+    except ValueError:
+        shown = text if len(text) <= 40 else text[:20] + "..."
+        raise argparse.ArgumentTypeError(f"expected a whole number, got {shown!r}") from None
+
+
+def build_experiment_parser(prog: str = "python -m portdock experiment") -> argparse.ArgumentParser:
+    """The argument parser of the experiment command, ``prog`` (errors in one line, exit status 2)."""
+    p = _Parser(prog=prog, epilog=EPILOG,
+                formatter_class=argparse.RawDescriptionHelpFormatter,
+                description="Run (or resume) the paper's convergence experiment and write one results file.")
+    p.add_argument("name", nargs="?", default="paper", choices=["paper"], help="the experiment (only 'paper')")
+    p.add_argument("--seeds", type=_whole_number, default=None,
+                   help=f"learners per baseline arm, 1 to {count_text(MAX_LEARNERS)} (default "
+                        f"{DEFAULT_COUNTS['seeds']})")
+    p.add_argument("--populations", type=_whole_number, default=None,
+                   help=f"PBT populations of the improved learner, 1 to {count_text(MAX_POPULATIONS)} (default "
+                        f"{DEFAULT_COUNTS['populations']})")
+    p.add_argument("--members", type=_whole_number, default=None,
+                   help=f"members per population, 2 to {count_text(MAX_LEARNERS)} (default "
+                        f"{DEFAULT_COUNTS['members']})")
+    p.add_argument("--budget", type=_whole_number, default=None,
+                   help="env steps per learner (default: the port's budget)")
+    p.add_argument("--arms", default=",".join(EXPERIMENT_ARMS),
+                   help=f"comma-separated arms, each at most once (default all: {','.join(EXPERIMENT_ARMS)})")
+    p.add_argument("--potential", choices=["chart_q", "chart", "distance", "none"], default=None,
+                   help="the help from the chart (default the preset's)")
+    p.add_argument("--epsilon", choices=["linear", "exponential", "paper"], default=None,
+                   help="the ε schedule of every arm (default each arm's own: eq. 7 for the improved learner)")
+    p.add_argument("--quick", action="store_true",
+                   help=f"{QUICK_COUNTS['seeds']} seeds per arm and one population of {QUICK_COUNTS['members']} "
+                        "members; refused together with --seeds, --populations or --members")
+    p.add_argument("--out", type=Path, default=None,
+                   help=f"results file (default {DEFAULT_RESULTS}; {QUICK_RESULTS} with --quick)")
+    p.add_argument("--checkpoint-every", type=_whole_number, default=25_000,
+                   help="env steps between checkpoints of a unit (default 25000)")
+    p.add_argument("--fresh", action="store_true", help="start over instead of resuming --out")
+    p.add_argument("--no-progress", action="store_true", help="hide the progress bars")
+    return p
+
+
+def _shown(value: int) -> str:
+    """A whole number as a message shows it (a very long one shortened)."""
+    text = str(value)
+    return text if len(text) <= 30 else f"{text[:12]}... ({len(text)} digits)"
+
+
+def _check_range(flag: str, value: int, least: int, most: int, what: str) -> None:
+    """Refuse ``value`` outside ``[least, most]`` in one line naming ``flag``."""
+    if least <= value <= most:
+        return
+    if least == 1:
+        raise CLIError(f"{flag} must be a positive whole number ({what}) of at most {count_text(most)}; "
+                       f"got {_shown(value)}")
+    raise CLIError(f"{flag} must be a whole number from {count_text(least)} to {count_text(most)} ({what}); "
+                   f"got {_shown(value)}")
+
+
+def _arms(text: str) -> tuple:
+    """The arms ``--arms`` selects: known, each once, at least one."""
+    arms = [a.strip() for a in text.split(",") if a.strip()]
+    if not arms:
+        raise CLIError(f"--arms {text!r} selects no arm; give one or more of {','.join(EXPERIMENT_ARMS)}")
+    for arm in arms:
+        if arm not in EXPERIMENT_ARMS:
+            raise CLIError(f"--arms: unknown learner {arm!r}; choose one or more of {', '.join(EXPERIMENT_ARMS)}")
+        if arms.count(arm) > 1:
+            raise CLIError(f"--arms names {arm} {arms.count(arm)} times; give each arm once")
+    return tuple(arms)
+
+
+def _check_effect(explicit: list, arms: tuple) -> None:
+    """Refuse a count flag that the selected arms would not use."""
+    if "seeds" in explicit and not set(arms) & set(BASELINE_ARMS):
+        raise CLIError(f"--seeds counts the learners of {', '.join(BASELINE_ARMS)}, and --arms {','.join(arms)} "
+                       "selects none of them; drop --seeds or add a baseline arm to --arms")
+    for name in ("populations", "members"):
+        if name in explicit and "improved" not in arms:
+            raise CLIError(f"--{name} applies to the improved learner's PBT populations, and --arms "
+                           f"{','.join(arms)} does not select improved; drop --{name} or add improved to --arms")
+
+
+def _check_results_file(out: Path, fresh: bool, args) -> None:
+    """An existing ``--out`` must be a results file of this experiment (and, to resume, of this
+    format and these flags)."""
+    try:
+        data = json.loads(out.read_text(encoding="utf-8"))
+    except (OSError, UnicodeDecodeError, ValueError) as err:
+        reason = " ".join(str(getattr(err, "strerror", None) or err).split())
+        raise CLIError(f"--out {out}: cannot read it as a results file ({type(err).__name__}: {reason}); it is left "
+                       "as it is: move it away (or restore it) to start anew, or choose another --out") from None
+    if not isinstance(data, dict) or data.get("experiment") != "paper":
+        raise CLIError(f"--out {out} is not a results file of this experiment, so it is neither resumed nor "
+                       "replaced; choose another --out")
+    if fresh:
+        return
+    if data.get("format") != RESULTS_FORMAT:
+        raise CLIError(f"--out {out} holds results in format {data.get('format')!r}, and this code writes format "
+                       f"{RESULTS_FORMAT}; pass --fresh to start over, or choose another --out")
+    _check_same_settings(out, data.get("spec"), args)
+
+
+def _check_same_settings(out: Path, recorded, args) -> None:
+    """A flag whose value differs from the one the results in ``--out`` were run with is refused.
+
+    (The task, the learners' settings and the learning code are compared when the run
+    starts, :func:`portdock.experiment.run_experiment`.)
+    """
+    if not isinstance(recorded, dict):
+        return
+    for name in ("seeds", "populations", "members", "budget", "arms", "potential", "epsilon"):
+        value = list(args.arms) if name == "arms" else getattr(args, name)
+        if name in recorded and recorded[name] != value:
+            given = f"leaving out --{name}" if value is None else _flag_text(name, value, args)
+            was = f"without --{name}" if recorded[name] is None else f"with {_flag_text(name, recorded[name], None)}"
+            raise CLIError(f"{given} contradicts the results in --out {out}, run {was}; "
+                           f"{'drop --quick and ' if args.quick and name in DEFAULT_COUNTS else ''}"
+                           f"{_resume_hint(name, recorded[name])}, pass "
+                           "--fresh to start over, or choose another --out")
+
+
+def _flag_text(name: str, value, args) -> str:
+    """How a flag's value reads in a message: ``--seeds 10 (the default)``, ``--arms dqn,ddqn``."""
+    text = f"--{name} {','.join(value) if isinstance(value, (list, tuple)) else value}"
+    if args is not None and name in DEFAULT_COUNTS and name not in args.explicit:
+        text += " (set by --quick)" if args.quick else " (the default)"
+    return text
+
+
+def _resume_hint(name: str, recorded) -> str:
+    """What to give to resume results run with ``recorded``."""
+    return f"drop --{name} to resume them" if recorded is None else f"give {_flag_text(name, recorded, None)} to resume them"
+
+
+def experiment_args(argv: list, prog: str = "python -m portdock experiment") -> argparse.Namespace:
+    """Parse and check the experiment command's flags, paths and memory, without loading torch.
+
+    Returns the parsed flags with the counts filled in (``--quick``'s or the defaults),
+    ``arms`` as a tuple, ``out`` the results file and ``explicit`` the count flags given.
+    Raises :class:`CLIError` (one line naming the flag) on bad input; argparse exits with
+    status 2 on a value that is not of the flag's type. ``prog`` names the command in
+    ``--help`` and argparse's messages.
+    """
+    args = build_experiment_parser(prog).parse_args(argv)
+    explicit = [name for name in DEFAULT_COUNTS if getattr(args, name) is not None]
+    if args.quick and explicit:
+        given = ", ".join(f"--{name}" for name in explicit)
+        preset = ", ".join(f"--{name} {value}" for name, value in QUICK_COUNTS.items())
+        raise CLIError(f"--quick sets {preset}, so it is not combined with {given}: drop --quick to choose them "
+                       f"yourself, or drop {given}")
+    for name, value in (QUICK_COUNTS if args.quick else DEFAULT_COUNTS).items():
+        if getattr(args, name) is None:
+            setattr(args, name, value)
+    _check_range("--seeds", args.seeds, 1, MAX_LEARNERS, "learners per baseline arm")
+    _check_range("--populations", args.populations, 1, MAX_POPULATIONS, "PBT populations")
+    _check_range("--members", args.members, 2, MAX_LEARNERS, "members per population: PBT needs at least 2")
+    if args.budget is not None:
+        _check_range("--budget", args.budget, 1, MAX_STEPS, "env steps per learner")
+    _check_range("--checkpoint-every", args.checkpoint_every, 1, MAX_STEPS, "env steps between checkpoints")
+    args.arms = _arms(args.arms)
+    _check_effect(explicit, args.arms)
+    args.explicit = explicit
+    args.out = args.out if args.out is not None else (QUICK_RESULTS if args.quick else DEFAULT_RESULTS)
+    _check_output_file("--out", args.out, example=DEFAULT_RESULTS.name)
+    if args.out.is_file():
+        _check_results_file(args.out, args.fresh, args)
+    _check_checkpoints(args.out, args.fresh)
+    _check_memory(args)
+    return args
