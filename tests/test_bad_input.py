@@ -7,7 +7,8 @@ that the error came before any exact planning or training (both are replaced by 
 fail the test if they run). Add a case here whenever a new bad input is found.
 
 Run as a script (``python tests/test_bad_input.py``) it runs every case as its own
-``python -m portdock`` process and prints the seconds each takes to its error.
+``python -m portdock`` process and prints the seconds each takes to its error;
+``python tests/test_bad_input.py experiment`` times only the cases whose id holds that word.
 """
 
 from __future__ import annotations
@@ -105,6 +106,22 @@ def case(id, expect, make):
 
 TRAIN = ["train", "--map", "training", "--no-progress"]
 PLAN = ["plan", "--map", "training", "--no-progress"]
+
+
+EXPERIMENT = ["experiment", "paper", "--no-progress", "--out", "r.json"]
+
+
+def _results(s: Setup, data) -> list:
+    """An experiment command over the results file ``r.json`` holding ``data``."""
+    s.file("r.json", data if isinstance(data, (str, bytes)) else json.dumps(data))
+    return list(EXPERIMENT)
+
+
+def _beside_results(s: Setup, name: str, data) -> list:
+    """An experiment command over ``r.json``, with ``name`` (under ``r.json.ckpt``, its units'
+    checkpoints) holding ``data``."""
+    s.file(name, data)
+    return list(EXPERIMENT)
 
 
 def _resume(s: Setup, *more):
@@ -273,6 +290,74 @@ CASES = [
     case("resume-with-another-episode-limit", ("--max-episode-steps", "max_episode_steps=500"),
          lambda s: _resume(s, "--max-episode-steps", "500", "--steps", "5000")),
     case("resume-a-finished-run", ("already trained to", "--steps above"), lambda s: _resume(s)),
+    # -- the experiment command -----------------------------------------------------------
+    case("experiment-seeds-overflow", ("--seeds must be a positive", "at most 1 000 000", "99999999999999999999"),
+         lambda s: [*EXPERIMENT, "--seeds", "99999999999999999999"]),
+    case("experiment-seeds-zero", "--seeds must be a positive", lambda s: [*EXPERIMENT, "--seeds", "0"]),
+    case("experiment-seeds-negative", ("--seeds must be a positive", "got -3"),
+         lambda s: [*EXPERIMENT, "--seeds", "-3"]),
+    case("experiment-seeds-not-a-number", "argument --seeds", lambda s: [*EXPERIMENT, "--seeds", "1.5"]),
+    case("experiment-seeds-beyond-memory", ("--seeds 1000000", "available", "lower --seeds"),
+         lambda s: [*EXPERIMENT, "--seeds", "1000000"]),
+    case("experiment-members-beyond-memory", ("--members 1000000", "available", "lower --members"),
+         lambda s: [*EXPERIMENT, "--arms", "improved", "--members", "1000000"]),
+    case("experiment-members-one", ("--members", "from 2"), lambda s: [*EXPERIMENT, "--members", "1"]),
+    case("experiment-populations-zero", "--populations must be a positive",
+         lambda s: [*EXPERIMENT, "--populations", "0"]),
+    case("experiment-populations-overflow", ("--populations", "at most 1 000"),
+         lambda s: [*EXPERIMENT, "--populations", str(2**80)]),
+    case("experiment-budget-zero", "--budget must be a positive", lambda s: [*EXPERIMENT, "--budget", "0"]),
+    case("experiment-budget-negative", "--budget must be a positive", lambda s: [*EXPERIMENT, "--budget=-100"]),
+    case("experiment-checkpoint-every-zero", "--checkpoint-every must be a positive",
+         lambda s: [*EXPERIMENT, "--checkpoint-every", "0"]),
+    case("experiment-checkpoint-every-negative", "--checkpoint-every must be a positive",
+         lambda s: [*EXPERIMENT, "--checkpoint-every=-5"]),
+    case("experiment-quick-with-seeds-zero", ("--quick", "--seeds"), lambda s: [*EXPERIMENT, "--quick", "--seeds", "0"]),
+    case("experiment-quick-with-seeds-negative", ("--quick", "--seeds"),
+         lambda s: [*EXPERIMENT, "--quick", "--seeds=-3"]),
+    case("experiment-quick-with-members", ("--quick", "--members"), lambda s: [*EXPERIMENT, "--quick", "--members", "1"]),
+    case("experiment-quick-with-populations", ("--quick", "--populations"),
+         lambda s: [*EXPERIMENT, "--quick", "--populations", "0"]),
+    case("experiment-quick-with-valid-seeds", ("--quick sets --seeds 3", "drop --quick"),
+         lambda s: [*EXPERIMENT, "--seeds", "5", "--quick"]),
+    case("experiment-arms-empty", ("--arms", "selects no arm"), lambda s: [*EXPERIMENT, "--arms", ","]),
+    case("experiment-arms-blank", ("--arms", "selects no arm"), lambda s: [*EXPERIMENT, "--arms", ""]),
+    case("experiment-arms-twice", ("--arms", "dqn 2 times"), lambda s: [*EXPERIMENT, "--arms", "dqn,ddqn,dqn"]),
+    case("experiment-arm-unknown", ("--arms", "unknown learner 'ppo'"), lambda s: [*EXPERIMENT, "--arms", "dqn,ppo"]),
+    case("experiment-seeds-without-a-baseline-arm", ("--seeds", "drop --seeds"),
+         lambda s: [*EXPERIMENT, "--arms", "improved", "--seeds", "3"]),
+    case("experiment-members-without-improved", ("--members", "add improved"),
+         lambda s: [*EXPERIMENT, "--arms", "dqn", "--members", "4"]),
+    case("experiment-populations-without-improved", ("--populations", "add improved"),
+         lambda s: [*EXPERIMENT, "--arms", "ddqn_per", "--populations", "3"]),
+    case("experiment-potential-unknown", "argument --potential", lambda s: [*EXPERIMENT, "--potential", "wind"]),
+    case("experiment-epsilon-unknown", "argument --epsilon", lambda s: [*EXPERIMENT, "--epsilon", "cosine"]),
+    case("experiment-unknown", "argument name", lambda s: ["experiment", "fig4", "--out", "r.json"]),
+    case("experiment-unknown-flag", "unrecognized arguments", lambda s: [*EXPERIMENT, "--steps", "10"]),
+    case("experiment-out-is-a-folder", ("--out", "is a folder", "paper_experiment.json"),
+         lambda s: ["experiment", "paper", "--out", str(_mkdir(s, "results"))]),
+    case("experiment-out-under-a-file", ("--out", "is a file, not a folder"),
+         lambda s: ["experiment", "paper", "--out", s.file("notes.txt", "x") + "/r.json"]),
+    case("experiment-out-empty", ("--out", "give a file name"), lambda s: ["experiment", "paper", "--out", ""]),
+    case("experiment-out-corrupt", ("--out r.json", "cannot read"), lambda s: _results(s, "{not json")),
+    case("experiment-out-corrupt-with-fresh", ("--out r.json", "cannot read"),
+         lambda s: [*_results(s, '{"experiment": "pap'), "--fresh"]),
+    case("experiment-out-not-utf8", ("--out r.json", "cannot read"), lambda s: _results(s, b"\xff\xfe{}")),
+    case("experiment-out-not-results", ("--out r.json", "not a results file"),
+         lambda s: [*_results(s, {"cells": [1, 2]}), "--fresh"]),
+    case("experiment-out-other-format", ("--out r.json", "format 99", "--fresh"),
+         lambda s: _results(s, {"experiment": "paper", "format": 99})),
+    case("experiment-out-other-seeds", ("--seeds 10 (the default)", "--out r.json", "give --seeds 3"),
+         lambda s: _results(s, {"experiment": "paper", "format": 1, "spec": {"seeds": 3}})),
+    case("experiment-out-other-budget", ("leaving out --budget", "give --budget 800"),
+         lambda s: _results(s, {"experiment": "paper", "format": 1, "spec": {"seeds": 10, "budget": 800}})),
+    case("experiment-out-other-arms", ("--arms dqn", "--arms dqn,improved"),
+         lambda s: [*_results(s, {"experiment": "paper", "format": 1, "spec": {"arms": ["dqn", "improved"]}}),
+                    "--arms", "dqn"]),
+    case("experiment-checkpoint-folder-is-a-file", ("--out r.json", "r.json.ckpt is a file"),
+         lambda s: _beside_results(s, "r.json.ckpt", "x")),
+    case("experiment-checkpoint-corrupt", ("--out r.json", "not a readable checkpoint", "ddqn.pt"),
+         lambda s: _beside_results(s, "r.json.ckpt/ddqn.pt", b"PK\x03\x04junk")),
 ]
 
 
@@ -579,8 +664,9 @@ def test_the_checkpoint_keys_are_those_dqn_writes(trained):
 
 
 # -- the timing table -------------------------------------------------------------------------
-def _time_cases() -> None:  # pragma: no cover - a script, not a test
-    """Run each case as its own ``python -m portdock`` and print the seconds to its error.
+def _time_cases(only: str | None = None) -> None:  # pragma: no cover - a script, not a test
+    """Run each case (each whose id holds ``only``) as its own ``python -m portdock`` and
+    print the seconds to its error.
 
     Wall-clock seconds, and the CPU seconds of the process (which a busy machine inflates
     less); the two baselines are what starting Python with portdock, and with torch, cost.
@@ -601,7 +687,7 @@ def _time_cases() -> None:  # pragma: no cover - a script, not a test
     with tempfile.TemporaryDirectory() as tmp:
         trained_run = _train_tiny(Path(tmp) / "trained")
         rows = []
-        for bad in CASES:
+        for bad in [c for c in CASES if only is None or only in c.id]:
             folder = Path(tmp) / bad.id
             folder.mkdir()
             argv = bad.make(Setup(folder, trained_run))
@@ -623,4 +709,4 @@ def _time_cases() -> None:  # pragma: no cover - a script, not a test
 
 
 if __name__ == "__main__":  # pragma: no cover
-    _time_cases()
+    _time_cases(sys.argv[1] if len(sys.argv) > 1 else None)

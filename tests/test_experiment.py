@@ -74,3 +74,119 @@ def test_bad_experiment_arguments_are_one_line(capsys, tmp_path):
     assert experiment.main(["paper", "--seeds", "0", "--out", str(tmp_path / "x.json")]) == 2
     assert "seeds must be a positive" in capsys.readouterr().err
     assert not (tmp_path / "x.json").exists()
+
+
+def test_a_killed_experiment_rerun_gives_the_uninterrupted_histories(tmp_path, monkeypatch):
+    """SIGKILL once a unit has checkpointed, then the same run again: the histories equal,
+    to the bit, those of a run that was never interrupted."""
+    import os
+    import signal
+    import subprocess
+    import sys
+    import time
+    from pathlib import Path
+
+    _small(monkeypatch)
+    want = experiment.run_experiment(TINY, tmp_path / "whole.json", checkpoint_every=200, progress=False)
+    out = tmp_path / "r.json"
+    script = ("import sys; sys.path.insert(0, sys.argv[1]); import pytest, test_experiment as t; "
+              "t._small(pytest.MonkeyPatch()); "
+              "t.experiment.run_experiment(t.TINY, sys.argv[2], checkpoint_every=200, progress=False)")
+    proc = subprocess.Popen([sys.executable, "-c", script, str(Path(__file__).parent), str(out)],
+                            env={**os.environ, "OMP_NUM_THREADS": "1"}, stderr=subprocess.PIPE, text=True)
+    ckpt = out.with_name(out.name + ".ckpt")
+    deadline = time.monotonic() + 300
+    while not any(ckpt.glob("*.pt")):
+        assert proc.poll() is None, proc.communicate()
+        assert time.monotonic() < deadline, "no unit ever checkpointed"
+        time.sleep(0.01)
+    proc.send_signal(signal.SIGKILL)
+    proc.wait(timeout=60)
+    assert not (out.is_file() and json.loads(out.read_text())["complete"])  # killed before the end
+    got = experiment.run_experiment(TINY, out, checkpoint_every=200, progress=False)
+    assert got["complete"] and _strip(got) == _strip(want)
+    assert not ckpt.exists()  # the finished run's checkpoints are gone
+
+
+# -- the command's checks (portdock.cli.experiment_args) ------------------------------------
+def test_the_commands_torch_free_copies_match_the_package():
+    """The names, defaults and replay sizes the command checks without torch are the package's own."""
+    import dataclasses
+
+    from portdock.cli import experiment_args as ea
+    from portdock.cli.task import learner_bytes
+    from portdock.learn.presets import book_config
+    from portdock.world.ports import bundled, training_harbour
+
+    assert ea.EXPERIMENT_ARMS == tuple(experiment.improved.LEARNERS)
+    assert set(ea.BASELINE_ARMS) == set(ea.EXPERIMENT_ARMS) - {"improved"}
+    assert ea.DEFAULT_RESULTS == results.DEFAULT_OUT and ea.RESULTS_FORMAT == results.FORMAT
+    defaults = {f.name: f.default for f in dataclasses.fields(experiment.ExperimentSpec)}
+    assert ea.DEFAULT_COUNTS == {k: defaults[k] for k in ("seeds", "populations", "members")}
+    for pm in (bundled(), training_harbour()):
+        for arm in ea.EXPERIMENT_ARMS:
+            for spec in (experiment.ExperimentSpec(), experiment.ExperimentSpec(budget=800, potential="none",
+                                                                                epsilon="paper")):
+                cfg = spec.config(arm, pm)
+                assert (cfg.buffer_size, cfg.prioritized) == ea.ARM_REPLAY[arm]
+                estimate = book_config(buffer_size=cfg.buffer_size, prioritized=cfg.prioritized)
+                assert learner_bytes(estimate, 7, pm.land.size) == learner_bytes(cfg, 7, pm.land.size)
+
+
+def test_the_recorded_commands_still_parse_to_their_results_spec(tmp_path):
+    """Every results file's own command passes the checks and gives the spec the file holds,
+    so that running it again resumes (here with --out moved to a new file)."""
+    import dataclasses
+    import shlex
+    from pathlib import Path
+
+    from portdock.cli.experiment_args import experiment_args
+
+    found = 0
+    for path in sorted((Path(__file__).resolve().parents[1] / "results").glob("*.json")):
+        data = json.loads(path.read_text())
+        if data.get("experiment") != "paper":
+            continue
+        argv = shlex.split(data["provenance"]["command"])
+        argv = argv[argv.index("experiment") + 1:] if "experiment" in argv else argv[2:]
+        if "--out" in argv:
+            argv[argv.index("--out") + 1] = str(tmp_path / path.name)
+        else:
+            argv += ["--out", str(tmp_path / path.name)]
+        args = experiment_args(argv)
+        spec = experiment.ExperimentSpec(seeds=args.seeds, populations=args.populations, members=args.members,
+                                         budget=args.budget, arms=args.arms, potential=args.potential,
+                                         epsilon=args.epsilon)
+        assert json.loads(json.dumps(dataclasses.asdict(spec))) == data["spec"], path.name
+        found += 1
+    assert found >= 5
+
+
+def test_bad_experiment_input_is_refused_before_torch_loads(tmp_path):
+    """Through the command line: a bad flag, a corrupt --out and too many seeds for the
+    memory are each refused in one line with torch never imported."""
+    import os
+    import subprocess
+    import sys
+
+    (tmp_path / "r.json").write_text("{not json")
+    code = ("import sys; from portdock.cli import main; "
+            "codes = [main(['experiment', 'paper', *a.split()]) for a in sys.argv[1:]]; "
+            "assert codes == [2] * len(codes), codes; assert 'torch' not in sys.modules, 'torch loaded'")
+    proc = subprocess.run([sys.executable, "-c", code, "--arms ,", "--quick --seeds 5", "--out r.json",
+                           "--seeds 1000000 --out new.json", "--seeds 99999999999999999999"],
+                          cwd=tmp_path, capture_output=True, text=True, timeout=120,
+                          env={**os.environ, "OMP_NUM_THREADS": "1"})
+    assert proc.returncode == 0, proc.stderr
+    lines = proc.stderr.strip().splitlines()
+    assert len(lines) == 5 and all(line.startswith("portdock: error: ") for line in lines), proc.stderr
+    assert "Traceback" not in proc.stderr and sorted(p.name for p in tmp_path.iterdir()) == ["r.json"]
+
+
+def test_the_help_says_how_quick_meets_explicit_counts(capsys):
+    with pytest.raises(SystemExit) as exit_:
+        experiment.main(["--help"])
+    assert exit_.value.code == 0
+    text = " ".join(capsys.readouterr().out.split())
+    assert "giving any of them together with --quick is refused" in text
+    assert "--seeds without a baseline arm" in text and "exit status 2" in text

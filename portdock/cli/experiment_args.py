@@ -195,6 +195,50 @@ def _resume_hint(name: str, recorded) -> str:
     return f"drop --{name} to resume them" if recorded is None else f"give {_flag_text(name, recorded, None)} to resume them"
 
 
+def _check_checkpoints(out: Path, fresh: bool) -> None:
+    """The units' checkpoints beside ``--out`` (``<out>.ckpt/*.pt``) that a rerun resumes must be readable."""
+    from ..learn.checkpoint import CheckpointError, check_file
+
+    ckpt = out.with_name(out.name + ".ckpt")
+    if ckpt.exists() and not ckpt.is_dir():
+        raise CLIError(f"--out {out}: its checkpoint folder {ckpt} is a file; move it away or choose another --out")
+    if fresh or not ckpt.is_dir():
+        return  # --fresh removes them
+    for path in sorted(ckpt.glob("*.pt")):
+        try:
+            check_file(path)
+        except CheckpointError as err:
+            raise CLIError(f"--out {out}: the checkpoint of a unit to resume: {err}; remove it to restart that "
+                           "unit, or pass --fresh") from None
+
+
+def _check_memory(args) -> None:
+    """Refuse a unit too large for the memory available (each unit runs alone, so the largest counts)."""
+    from ..exact.cost import exact_planning_cost
+    from ..learn.presets import book_config
+    from ..world.ports import bundled
+    from .checks import available_memory, gigabytes
+    from .task import learner_bytes
+
+    available = available_memory()
+    if available is None:
+        return
+    port_map = bundled()  # the command's task: the marina
+    room = max(available - exact_planning_cost(port_map).bytes, 0)
+    for arm in args.arms:
+        name, count = ("members", args.members) if arm == "improved" else ("seeds", args.seeds)
+        buffer_size, prioritized = ARM_REPLAY[arm]
+        each = learner_bytes(book_config(buffer_size=buffer_size, prioritized=prioritized), 1, port_map.land.size)
+        if count * each > room:
+            fit = room // each
+            raise CLIError(f"{_flag_text(name, count, args)}: {count_text(count)} "
+                           f"{'members' if arm == 'improved' else 'stacked learners'} of {arm} need about "
+                           f"{gigabytes(count * each)} (a replay memory of {count_text(buffer_size)} transitions "
+                           f"each), more than the {gigabytes(room)} available; "
+                           + (f"at most {count_text(fit)} fit, so lower --{name}" if fit else
+                              "not even one fits: free some memory"))
+
+
 def experiment_args(argv: list, prog: str = "python -m portdock experiment") -> argparse.Namespace:
     """Parse and check the experiment command's flags, paths and memory, without loading torch.
 
