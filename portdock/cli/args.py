@@ -20,6 +20,9 @@ EXIT_INTERRUPTED = 130
 #: first bytes are a picture's signature.
 IMAGE_SUFFIXES = (".png", ".jpg", ".jpeg", ".bmp", ".tif", ".tiff", ".gif", ".webp")
 IMAGE_SIGNATURES = (b"\x89PNG", b"\xff\xd8\xff", b"GIF8", b"BM", b"II*\x00", b"MM\x00*")
+#: The ports ``--map`` knows by name (any other value is a file): the marina, the small
+#: training harbour and Dalian's Xinghai Bay (real outline, invented harbour works).
+NAMED_MAPS = ("bundled", "training", "dalian")
 #: Largest seed accepted (seeds are stored as 64-bit signed integers).
 MAX_SEED = 2**63 - 1
 #: Largest training budget accepted, in env steps.
@@ -131,7 +134,8 @@ def _add_task_args(sp) -> None:
     from ..world.wind import DIRECTIONS, LEVELS
 
     sp.add_argument("--map", default="bundled",
-                    help="'bundled', 'training' (the small harbour), an image file or an ASCII map file")
+                    help="'bundled' (the marina), 'training' (the small harbour), 'dalian' (Xinghai Bay's real "
+                         "outline with invented piers and breakwaters), an image file or an ASCII map file")
     sp.add_argument("--block", type=_whole(1, 10**6, "pixels per cell"), default=10,
                     help="pixels per cell for an image map (a larger block gives a smaller grid)")
     sp.add_argument("--land", choices=["bright", "dark"], default="bright", help="land colour in an image map")

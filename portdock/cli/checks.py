@@ -10,7 +10,7 @@ import os
 import tempfile
 from pathlib import Path
 
-from .args import CLIError, IMAGE_SIGNATURES, IMAGE_SUFFIXES, count_text
+from .args import CLIError, IMAGE_SIGNATURES, IMAGE_SUFFIXES, NAMED_MAPS, count_text
 
 
 def _first_existing(path: Path) -> Path:
@@ -103,19 +103,19 @@ def validate(args) -> None:
     written = [(flag, p) for flag, p in outputs if p is not None]
     if args.checkpoint_dir is not None:
         written += [("--checkpoint-dir", args.checkpoint_dir / name) for name in ("agent.pt", "run.json")]
-    inputs = [("--map", Path(args.map))] if args.map not in ("bundled", "training") else []
+    inputs = [("--map", Path(args.map))] if args.map not in NAMED_MAPS else []
     if getattr(args, "config", None) is not None:
         inputs.append(("--config", args.config))
     for i, (flag, path) in enumerate(written):
         for other_flag, other in written[i + 1:] + inputs:
             if _same(path, other):
                 raise CLIError(f"{flag} {path} is also {other_flag}'s file; give each its own file")
-    if args.map not in ("bundled", "training"):
+    if args.map not in NAMED_MAPS:
         path = Path(args.map)
         if path.is_dir():
             raise CLIError(f"--map {path} is a folder; give an image or ASCII map file")
         if not path.is_file():
-            raise CLIError(f"--map: no map file at {path}; give 'bundled', 'training' or a file")
+            raise CLIError(f"--map: no map file at {path}; give {', '.join(repr(m) for m in NAMED_MAPS)} or a file")
     if getattr(args, "config", None) is not None and not args.config.is_file():
         raise CLIError(f"--config: no config file at {args.config}")
     if args.checkpoint_dir is not None:

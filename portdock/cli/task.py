@@ -19,13 +19,15 @@ from .checks import available_memory, block_that_fits, duration_text, gigabytes,
 def load_map(args):
     """The port map of ``--map``, ``--start`` and ``--goal``, its size checked before it is decoded."""
     from ..world import imaging
-    from ..world.ports import bundled, training_harbour
+    from ..world.ports import bundled, dalian, training_harbour
     from ..world.portmap import PortMap, PortMapError
 
     if args.map == "bundled":
         pm = bundled()
     elif args.map == "training":
         pm = training_harbour()
+    elif args.map == "dalian":
+        pm = dalian()
     else:
         path = Path(args.map)
         if is_image(path):
