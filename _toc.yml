@@ -21,6 +21,7 @@ parts:
       - file: book/08_improved_learner
       - file: book/09_wind_and_expansion
       - file: book/10_final_route
+      - file: book/11_dalian
   - caption: Reference
     chapters:
       - file: book/glossary

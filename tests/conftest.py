@@ -21,6 +21,7 @@ NOTEBOOK_SECONDS = {
     "03_dqn.ipynb": 12, "04_double_dqn.ipynb": 15, "05_prioritized_replay.ipynb": 21,
     "06_dynamic_epsilon.ipynb": 25, "07_population_based_training.ipynb": 19,
     "08_improved_learner.ipynb": 27, "09_wind_and_expansion.ipynb": 28, "10_final_route.ipynb": 24,
+    "11_dalian.ipynb": 25,
 }
 #: A notebook may take this many times its recorded time, and at least NOTEBOOK_MIN_SECONDS,
 #: before pytest-timeout fails it by name: a hung kernel then costs minutes, not the
