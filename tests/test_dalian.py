@@ -186,6 +186,14 @@ def test_map_dalian_parses_and_loads_the_port(capsys):
     assert "'dalian' (Xinghai Bay's real outline" in " ".join(capsys.readouterr().out.split())
 
 
+def test_a_missing_map_file_names_dalian_among_the_maps_known_by_name(tmp_path, capsys):
+    from portdock.cli import main
+
+    assert main(["plan", "--map", str(tmp_path / "no_such_map.txt")]) == 2
+    err = capsys.readouterr().err.strip()
+    assert len(err.splitlines()) == 1 and "give 'bundled', 'training', 'dalian' or a file" in err
+
+
 # -- the extraction tool ------------------------------------------------------------------------
 def _tool():
     spec = importlib.util.spec_from_file_location("extract_dalian", ROOT / "tools" / "extract_dalian.py")
