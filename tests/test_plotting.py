@@ -127,3 +127,126 @@ def test_wind_arrows_alone_point_downwind_at_one_length_and_skip_land():
     np.testing.assert_allclose(quiver.U, 1.0)  # east: +column, one length
     np.testing.assert_allclose(quiver.V, 0.0)
     plt.close(fig)
+
+
+# ---------------------------------------------------------------- figures a student can read
+
+def _water_overlap(fig, port):
+    """Per legend of ``fig``: the water cells (of ``port``, on that legend's axes) its box covers."""
+    fig.canvas.draw()
+    renderer = fig.canvas.get_renderer()
+    found = []
+    for ax in fig.axes:
+        legend = ax.get_legend()
+        if legend is None:
+            continue
+        box = legend.get_window_extent(renderer)
+        hidden = []
+        for r, c in zip(*np.nonzero(port.water)):
+            (x0, y0), (x1, y1) = ax.transData.transform([(c - 0.5, r - 0.5), (c + 0.5, r + 0.5)])
+            if min(x0, x1) < box.x1 and max(x0, x1) > box.x0 and min(y0, y1) < box.y1 and max(y0, y1) > box.y0:
+                hidden.append((int(r), int(c)))
+        found.append(hidden)
+    return found
+
+
+def _map_figures():
+    """Every map-figure function of the package, drawn on the bundled marina: (name, figure, port)."""
+    from portdock import voyages, world
+    from portdock.world.env import PortDockingEnv
+    from portdock.world.wind import WindField
+
+    port = world.bundled()
+    env = PortDockingEnv(port, wind="medium", wind_direction="E")
+    path = [port.starts[0], (port.starts[0][0], port.starts[0][1] + 1)]
+    figures = []
+    fig, ax = plt.subplots()
+    plotting.plot_map(port, env.model.layers, ax=ax)
+    plotting.plot_paths([path, path], ["one", "two"], ax=ax)
+    figures.append(("plot_map + plot_paths", fig))
+    fig, ax = plt.subplots()
+    plotting.plot_wind(WindField.random(port.shape, "mixed", seed=3, n_zones=6), port, ax=ax)
+    figures.append(("plot_wind", fig))
+    fig, ax = plt.subplots()
+    plotting.plot_values(np.arange(port.land.size, dtype=float), port, ax=ax, label="V* (return)")
+    plotting.plot_paths([path], ["a path"], ax=ax)
+    figures.append(("plot_values + plot_paths", fig))
+    fig, ax = plt.subplots()
+    voyages.draw_chart(ax, env)
+    plotting.plot_paths([path], ["a path"], ax=ax)
+    figures.append(("draw_chart + plot_paths", fig))
+    fig, ax = plt.subplots()
+    voyages.draw_voyages(plotting.plot_wind(env.wind, port, ax=ax), [(path, "collided")], "red")
+    figures.append(("plot_wind + draw_voyages", fig))
+    return port, figures
+
+
+def test_no_legend_of_a_map_figure_covers_water():
+    port, figures = _map_figures()
+    for name, fig in figures:
+        overlaps = _water_overlap(fig, port)
+        assert overlaps, f"{name}: the figure should have a legend"
+        assert all(not cells for cells in overlaps), f"{name}: legend over water cells {overlaps[0][:5]}"
+        plt.close(fig)
+
+
+def test_the_water_check_catches_a_legend_inside_the_map():
+    # the old placement ("lower right" inside the axes) covers the marina's outer water
+    from portdock import world
+
+    port = world.bundled()
+    fig, ax = plt.subplots()
+    plotting.plot_map(port, ax=ax)
+    ax.plot([0, 1], [0, 1], label="a path")
+    ax.legend(loc="lower right")
+    assert _water_overlap(fig, port)[0]
+    plt.close(fig)
+
+
+def test_every_colour_bar_is_labelled_and_an_empty_label_is_refused():
+    import pytest
+
+    fig, ax = plt.subplots()
+    plotting.plot_values(np.arange(12.0), PORT, ax=ax, label="error (reward units)")
+    bars = [a for a in fig.axes if a is not ax]
+    assert len(bars) == 1 and bars[0].get_ylabel() == "error (reward units)"
+    fig2, ax2 = plt.subplots()
+    plotting.plot_values(np.arange(12.0), PORT, ax=ax2)
+    assert all(a.get_ylabel().strip() for a in fig2.axes if a is not ax2)
+    with pytest.raises(ValueError, match="label"):
+        plotting.plot_values(np.arange(12.0), PORT, ax=ax2, label=" ")
+    plt.close(fig), plt.close(fig2)
+
+
+def test_no_wind_legend_without_wind_and_only_the_levels_that_blow():
+    from portdock.world.wind import WindField
+
+    fig, ax = plt.subplots()
+    plotting.plot_wind(WindField.uniform(PORT.shape, "none", "E"), PORT, ax=ax)
+    assert ax.get_legend() is None
+    ax.clear()
+    plotting.plot_wind(WindField.uniform(PORT.shape, "high", "E"), PORT, ax=ax)
+    assert [t.get_text() for t in ax.get_legend().get_texts()] == ["high wind"]
+    plt.close(fig)
+
+
+def test_land_layers_and_water_stand_apart():
+    from portdock.plotting import style
+
+    # WCAG: 1 for equal colours, 21 for black on white
+    assert style.contrast_ratio("#000000", "#ffffff") == 21.0 and style.contrast_ratio(style.WATER, style.WATER) == 1.0
+    assert style.contrast_ratio(style.WATER, style.LAND) >= 4.5
+    for depth in range(1, 5):
+        colours = style.layer_colours(depth)
+        assert style.contrast_ratio(colours[0], style.LAND) >= 2.5  # the innermost layer against land
+        assert style.contrast_ratio(colours[-1], style.WATER) >= 2.5  # the outermost against water
+        lightness = [np.dot(c, [0.2126, 0.7152, 0.0722]) for c in colours]
+        assert lightness == sorted(lightness)  # darker closer to land
+    # plot_map draws each layer in its colour, opaque
+    layers = np.array([[0, 1, 2, 0], [1, 0, 1, 0], [2, 1, 0, 0]])
+    ax = plotting.plot_map(PORT, layers, show_endpoints=False)
+    overlay = ax.get_images()[1].get_array()
+    np.testing.assert_allclose(overlay[0, 1, :3], style.layer_colours(2)[0])
+    np.testing.assert_allclose(overlay[0, 2], (*style.layer_colours(2)[1], 1.0))
+    assert overlay[0, 0, 3] == 0.0
+    plt.close(ax.figure)

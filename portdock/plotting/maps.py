@@ -9,30 +9,37 @@ Introduced in chapter 1, *The port as a grid world*.
 
 from __future__ import annotations
 
+import matplotlib.patheffects as path_effects
 import matplotlib.pyplot as plt
 import numpy as np
 from matplotlib.colors import ListedColormap
 
 from ..world.portmap import PortMap
 from ..world.wind import DIRECTIONS, LEVELS, WindField
-from .style import LAND, LEVEL_COLOURS, MIN_FONT, WATER, axes_or_new, finish_map
+from .style import LAND, LEVEL_COLOURS, MIN_FONT, WATER, axes_or_new, finish_map, layer_colours, legend_below
 
 __all__ = ["plot_map", "plot_wind", "plot_paths", "plot_values", "plot_policy"]
 
 
 def plot_map(port_map: PortMap, layers: np.ndarray | None = None, ax=None, title=None,
              show_endpoints: bool = True):
-    """The land grid, optional expansion layers (darker = closer to land), starts and berth."""
+    """The land grid, optional expansion layers (darker = closer to land), starts and berth.
+
+    The layers are opaque, from orange next to land to light peach next to open water
+    (:func:`portdock.plotting.style.layer_colours`), so that land, layers and water differ
+    in lightness as well as in hue. Nothing here draws a legend: :func:`plot_paths` (or
+    :func:`portdock.plotting.style.legend_below`) names the starts and the berth with the
+    paths, below the map.
+    """
     ax = axes_or_new(ax)
     h, w = port_map.shape
     ax.imshow(port_map.land, cmap=ListedColormap([WATER, LAND]), vmin=0, vmax=1,
               interpolation="nearest")
     if layers is not None and layers.max() > 0:
         depth = int(layers.max())
-        shade = np.where(layers > 0, (depth - layers + 1) / depth, 0.0)
         overlay = np.zeros(port_map.shape + (4,))
-        overlay[..., :3] = (0.9, 0.2, 0.15)  # red, stronger towards the obstacle
-        overlay[..., 3] = np.where(layers > 0, 0.15 + 0.65 * shade, 0.0)
+        for k, rgb in enumerate(layer_colours(depth), start=1):
+            overlay[layers == k] = (*rgb, 1.0)
         ax.imshow(overlay, interpolation="nearest")
     if show_endpoints:
         for i, (r, c) in enumerate(port_map.starts):
@@ -52,10 +59,12 @@ def plot_wind(wind: WindField, port_map: PortMap | None = None, ax=None, title=N
               spacing: int = 5, zones: bool = True):
     """Wind zones coloured by level, with an arrow every ``spacing`` cells pointing downwind.
 
-    Arrow length grows with the level. With ``zones=False`` only the arrows are drawn, all
-    of one length, on top of whatever the axis already shows (a map with its expansion
-    layers, say, which zone colours would be mistaken for): no colours, no legend, and the
-    axis limits and title are left alone. Arrows are never drawn on ``port_map``'s land.
+    Arrow length grows with the level. The legend, below the axes, names only the levels
+    that blow somewhere; a field without wind gets none. With ``zones=False`` only the
+    arrows are drawn, all of one length, on top of whatever the axis already shows (a map
+    with its expansion layers, say, which zone colours would be mistaken for): no colours,
+    no legend, and the axis limits and title are left alone. Arrows are never drawn on
+    ``port_map``'s land.
     """
     ax = axes_or_new(ax)
     levels = wind.level_grid()
@@ -77,9 +86,10 @@ def plot_wind(wind: WindField, port_map: PortMap | None = None, ax=None, title=N
               scale=0.35 if zones else 0.5, color="#1c3d5a", width=0.004)
     if not zones:
         return ax
-    handles = [plt.Rectangle((0, 0), 1, 1, color=LEVEL_COLOURS[lv], alpha=0.6) for lv in LEVELS[1:]]
-    ax.legend(handles, LEVELS[1:], loc="lower right", fontsize=MIN_FONT, title="wind",
-              title_fontsize=MIN_FONT)
+    present = [lv for i, lv in enumerate(LEVELS) if i > 0 and (levels == i).any()]
+    handles = [plt.Rectangle((0, 0), 1, 1, color=LEVEL_COLOURS[lv], alpha=0.6, label=f"{lv} wind")
+               for lv in present]
+    legend_below(ax, handles)
     if port_map is not None:
         return finish_map(ax, port_map, title)
     ax.set_aspect("equal")
@@ -88,32 +98,42 @@ def plot_wind(wind: WindField, port_map: PortMap | None = None, ax=None, title=N
 
 
 def plot_paths(paths, labels=None, ax=None, colours=None, linewidth: float = 2.0, **kwargs):
-    """Grid paths (lists of ``(row, col)``) or float routes (``(N, 2)`` arrays) as lines."""
+    """Grid paths (lists of ``(row, col)``) or float routes (``(N, 2)`` arrays) as lines.
+
+    Each line has a thin black edge, so a light path stays visible on light expansion
+    layers and a dark one on the water. With ``labels``, the legend (paths, starts and
+    berth) sits below the map, never over the water.
+    """
     ax = axes_or_new(ax)
     labels = labels or [None] * len(paths)
     colours = colours or ["#ffd43b", "#f03e3e", "#69db7c", "#e599f7", "#ffffff"]
     styles = ["-", "--", "-.", ":"]
     for i, (path, label) in enumerate(zip(paths, labels)):
         pts = np.asarray(path, dtype=float)
-        kw = {"linestyle": styles[i % len(styles)], **kwargs}
+        edge = [path_effects.Stroke(linewidth=linewidth + 1.5, foreground="black"), path_effects.Normal()]
+        kw = {"linestyle": styles[i % len(styles)], "path_effects": edge, **kwargs}
         ax.plot(pts[:, 1], pts[:, 0], color=colours[i % len(colours)], linewidth=linewidth,
                 label=label, **kw)
     if any(labels):
-        ax.legend(loc="lower right", fontsize=MIN_FONT)
+        legend_below(ax)
     return ax
 
 
 def plot_values(values: np.ndarray, port_map: PortMap, ax=None, title=None, cmap="viridis",
-                vmin=None, vmax=None):
+                vmin=None, vmax=None, label: str = "value (reward units)"):
     """A per-state quantity (``(S,)`` or ``(H, W)``) as a heat map, land blanked out.
 
-    ``vmin``/``vmax`` fix the colour scale, so that several panels can share one.
+    ``vmin``/``vmax`` fix the colour scale, so that several panels can share one;
+    ``label`` names the quantity and its unit on the colour bar (it must not be empty).
     """
+    if not str(label).strip():
+        raise ValueError("a colour bar needs a label: the quantity and its unit")
     ax = axes_or_new(ax)
     grid = np.asarray(values, dtype=float).reshape(port_map.shape)
     grid = np.where(port_map.land, np.nan, grid)
     im = ax.imshow(grid, cmap=cmap, interpolation="nearest", vmin=vmin, vmax=vmax)
-    ax.figure.colorbar(im, ax=ax, fraction=0.035, pad=0.02)
+    bar = ax.figure.colorbar(im, ax=ax, fraction=0.035, pad=0.02)
+    bar.set_label(label, fontsize=MIN_FONT)
     ax.imshow(np.where(port_map.land, 1.0, np.nan), cmap=ListedColormap([LAND]),
               interpolation="nearest")
     return finish_map(ax, port_map, title)
