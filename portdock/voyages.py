@@ -12,7 +12,9 @@ that wind without the expansion's penalties, so outcomes compare across depths a
   :func:`draw_voyages` draws them (a cross where a voyage hit land);
 - :func:`exact_plan` is the one value iteration behind chapter 9's table, its widgets and
   its animation (and chapter 10's reference route); :func:`draw_chart` draws the chart
-  with its expansion layers and downwind arrows, :func:`draw_plan` a plan on it.
+  with its expansion layers and downwind arrows, :func:`draw_plan` a plan on it;
+- :func:`optimal_voyage` is *the* voyage's length that chapters 3, 8 and 10 quote: the
+  exact optimum of the paper's task, in expected moves and along its nominal path.
 
 Introduced in chapter 9, *Wind and edge expansion in training*; used by chapter 10.
 """
@@ -32,7 +34,8 @@ from .exact.paths import nominal_path, rollout
 from .world.env import PortDockingEnv
 from .world.model import Rewards
 
-__all__ = ["voyages", "collision_share", "draw_voyages", "Plan", "exact_plan", "draw_chart", "draw_plan"]
+__all__ = ["voyages", "collision_share", "draw_voyages", "Plan", "exact_plan", "draw_chart", "draw_plan",
+           "VoyageLength", "optimal_voyage"]
 
 
 def voyages(policy, env, start, n: int, seed: int = 0) -> list[tuple[list[tuple[int, int]], str]]:
@@ -55,6 +58,45 @@ def collision_share(trips) -> float:
     if len(trips) == 0:
         raise ValueError("the collision share of no voyages is undefined")
     return float(np.mean([event == "collided" for _, event in trips]))
+
+
+class VoyageLength(NamedTuple):
+    """How long the optimal voyage from each start is (:func:`optimal_voyage`), in moves."""
+
+    expected: np.ndarray
+    """the expected number of moves to the end of an episode in the task's wind, per start"""
+    nominal: np.ndarray
+    """the moves of the nominal path (the wind never pushes), per start"""
+
+    def text(self, which: str = "expected") -> str:
+        """``"123 moves from S1 and 78 from S2"`` for ``which`` (``"expected"`` or ``"nominal"``)."""
+        moves = getattr(self, which) if which in ("expected", "nominal") else None
+        if moves is None:
+            raise ValueError(f"which must be 'expected' or 'nominal', got {which!r}")
+        parts = [f"{moves[0]:.0f} moves from S1"] + [f"{m:.0f} from S{i + 2}" for i, m in enumerate(moves[1:])]
+        return " and ".join(parts) if len(parts) < 3 else ", ".join(parts[:-1]) + " and " + parts[-1]
+
+
+def optimal_voyage(env=None) -> VoyageLength:
+    """The length of the exact (undiscounted) optimum's voyage from each start of ``env``.
+
+    ``env`` defaults to the paper's task on the bundled marina
+    (:func:`portdock.learn.improved.paper_task`), the one the book trains on from chapter 8:
+    every chapter that says how long the voyage is calls this, so no two pages can quote
+    different lengths. ``expected`` counts the moves in the wind, as
+    :func:`portdock.exact.values.policy_statistics` does; ``nominal`` those of the path the
+    policy takes when the wind never pushes (:func:`portdock.exact.paths.nominal_path`).
+    """
+    if env is None:
+        from .learn.improved import paper_task  # torch only where the default is needed
+
+        env = paper_task()
+    env = env.unwrapped
+    policy = value_iteration(env, 1.0)[1]
+    expected = policy_statistics(env, policy).steps
+    starts = env.model.port_map.starts
+    nominal = np.array([len(nominal_path(env, policy, s)) - 1 for s in starts], dtype=float)
+    return VoyageLength(np.asarray(expected, dtype=float), nominal)
 
 
 def draw_voyages(ax, trips, colour, alpha: float = 0.35, linewidth: float = 1.0):

@@ -95,3 +95,22 @@ def test_draw_chart_draws_one_arrow_per_water_cell_of_the_sampling_grid():
     assert len(quiver.U) == int((~port.land[rr, cc]).sum())
     assert np.allclose(quiver.U, 0) and np.all(np.asarray(quiver.V) < 0)  # north: up the chart, row - 1
     plt.close(fig)
+
+
+def test_optimal_voyage_counts_the_moves_of_a_hand_solved_corridor():
+    from portdock import PortMap
+    from portdock.voyages import optimal_voyage
+    from portdock.world.env import PortDockingEnv
+
+    # S at the west end, the berth three cells east, no wind: 3 moves either way
+    env = PortDockingEnv(PortMap.from_ascii("S..G\n####"), wind="none")
+    v = optimal_voyage(env)
+    np.testing.assert_allclose(v.expected, [3.0])
+    np.testing.assert_allclose(v.nominal, [3.0])
+    assert v.text() == "3 moves from S1"
+    # a wind blowing west pushes back: the expected voyage is longer than the nominal path
+    windy = optimal_voyage(PortDockingEnv(PortMap.from_ascii("S....G\n......"), wind="high", wind_direction="W"))
+    assert windy.nominal[0] == 5.0 and windy.expected[0] > 5.0
+    import pytest
+    with pytest.raises(ValueError, match="expected"):
+        v.text("metres")
