@@ -151,7 +151,7 @@ def exact_plan(port_map, level, direction=None, depth: int = 0, rewards: Rewards
 
 
 def draw_chart(ax, env, show_endpoints: bool = True):
-    """The chart of ``env``'s port with its expansion layers (red) and downwind arrows.
+    """The chart of ``env``'s port with its expansion layers (orange) and downwind arrows.
 
     The arrows are of equal length on water, without ``plot_wind``'s zone colours, which
     would look like expansion layers. Returns ``ax``.
