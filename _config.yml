@@ -29,6 +29,10 @@ execute:
   allow_errors: false
   stderr_output: show
 
+# the references (book/bibliography.md): sphinxcontrib-bibtex, which Jupyter Book loads
+bibtex_bibfiles:
+  - book/references.bib
+
 parse:
   myst_enable_extensions:
     - dollarmath
@@ -76,4 +80,6 @@ sphinx:
     nb_execution_show_tb: true
     nb_merge_streams: true
     numfig: true
+    # {cite:t} gives "Author (year)", {cite:p} "(Author, year)"
+    bibtex_reference_style: author_year
     suppress_warnings: ["mystnb.unknown_mime_type"]
