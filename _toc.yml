@@ -25,6 +25,7 @@ parts:
   - caption: Reference
     chapters:
       - file: book/glossary
+      - file: book/bibliography
   - caption: "Reference: measurements"
     chapters:
       - file: book/benchmarks
