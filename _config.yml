@@ -53,7 +53,8 @@ launch_buttons:
 # _static/mathjax), the book's own JavaScript and CSS from book/_static (click a figure to
 # enlarge it; a note where a live widget would be). Widgets are shown as that note only:
 # the ipywidgets manager would come from a CDN and expects MathJax 2; the chapters show a
-# static version (a JavaScript animation) of what their widgets draw. `make browser`
+# static version of what their widgets draw (a figure, or in chapter 9 controls over data
+# precomputed at build time, portdock.plotting.lab). `make browser`
 # checks every page in headless Chromium, online and offline.
 sphinx:
   extra_extensions:

@@ -9,7 +9,9 @@ arrows are given in data coordinates: ``(d_col, d_row)``.
 - :mod:`portdock.plotting.maps`: maps, layers, wind, paths, values, policies;
 - :mod:`portdock.plotting.curves`: learning curves and near-optimal shares;
 - :mod:`portdock.plotting.tables`: HTML result tables;
-- :mod:`portdock.plotting.sumtree`: the sum-tree search and its drawing.
+- :mod:`portdock.plotting.sumtree`: the sum-tree search and its drawing;
+- :mod:`portdock.plotting.lab`: chapter 9's wind-and-expansion controls, precomputed data
+  drawn by inline JavaScript (import it as ``from portdock.plotting import lab``).
 
 Introduced in chapter 1, *The port as a grid world*.
 """
