@@ -170,7 +170,8 @@ class PageVisit:
 
 #: What the page shows, read once it has settled: images, mathematics, raw TeX, outputs,
 #: warnings the build left on the page, code, tables or figures wider than the column
-#: (cut off or scrolled), navigation links, widgets, animations.
+#: (cut off or scrolled), navigation links, widgets, animations, labs (precomputed controls,
+#: portdock.plotting.lab).
 READ_PAGE_JS = r"""
 () => {
   const main = document.querySelector("main") || document.body;
@@ -225,6 +226,7 @@ READ_PAGE_JS = r"""
     prev: link(".prev-next-area a.left-prev"), next: link(".prev-next-area a.right-next"),
     widgetViews: views.length, widgetNotes: notes.length,
     animations: document.querySelectorAll(".animation").length,
+    labs: main.querySelectorAll(".pd-lab").length,
   };
 }
 """
