@@ -266,9 +266,9 @@ _SCRIPT = r"""
   }
   function arrow(x, y, dx, dy, len) {
     var x1 = x + dx * len, y1 = y + dy * len, h = Math.max(3, len * 0.35);
-    ctx.beginPath(); ctx.moveTo(x - dx * len * 0.5, y - dy * len * 0.5); ctx.lineTo(x1 - dx * len * 0.5, y1 - dy * len * 0.5);
+    var tx = x1 - dx * len * 0.5, ty = y1 - dy * len * 0.5;  // centred on (x, y)
+    ctx.beginPath(); ctx.moveTo(x - dx * len * 0.5, y - dy * len * 0.5); ctx.lineTo(tx, ty);
     ctx.stroke();
-    var tx = x1 - dx * len * 0.5, ty = y1 - dy * len * 0.5;
     ctx.beginPath(); ctx.moveTo(tx, ty);
     ctx.lineTo(tx - dx * h - dy * h * 0.6, ty - dy * h + dx * h * 0.6);
     ctx.lineTo(tx - dx * h + dy * h * 0.6, ty - dy * h - dx * h * 0.6);
