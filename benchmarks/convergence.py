@@ -5,7 +5,7 @@ under medium wind. The learners:
 
 - ``q``: tabular Q-learning (:func:`portdock.learn.qlearning.train_q_learning`), 128 episodes
   side by side, ``alpha`` from 0.5 to 0.05 over 2e6 env steps, ``epsilon = 0.1``, ``Q0 = 0``;
-- ``dqn``: DQN, ``book_config(double=False, prioritized=False)``;
+- ``dqn``: DQN, ``book_config(target="dqn", prioritized=False)``;
 - ``ddqn``: Double DQN, ``book_config(prioritized=False)``;
 - ``ddqn_per``: Double DQN with prioritized replay, ``book_config()``;
 - ``ddqn_per_large``: the same with :func:`portdock.learn.presets.large_port_config`'s changes
@@ -56,17 +56,18 @@ from portdock.learn.dqn import DQN
 from portdock.learn.presets import LARGE_PORT, book_config
 from portdock.learn.config import DQNConfig
 from portdock.exact.evaluation import CONSECUTIVE, Scorer  # CONSECUTIVE: 3 evaluations in a row
-from portdock.learn.qlearning import QLearningConfig, train_q_learning
+from portdock.learn.qlearner import train_q_learning
+from portdock.learn.qlearning import QLearningConfig
 
 WIND = "medium"
 
 #: The learners: name -> (label, changes to book_config, or None for tabular Q-learning)
 LEARNERS = {
     "q": ("tabular Q-learning", None),
-    "dqn": ("DQN", {"double": False, "prioritized": False}),
-    "ddqn": ("Double DQN", {"double": True, "prioritized": False}),
-    "ddqn_per": ("Double DQN + PER", {"double": True, "prioritized": True}),
-    "ddqn_per_large": ("DDQN + PER, large", {"double": True, "prioritized": True, **LARGE_PORT}),
+    "dqn": ("DQN", {"target": "dqn", "prioritized": False}),
+    "ddqn": ("Double DQN", {"target": "double", "prioritized": False}),
+    "ddqn_per": ("Double DQN + PER", {"target": "double", "prioritized": True}),
+    "ddqn_per_large": ("DDQN + PER, large", {"target": "double", "prioritized": True, **LARGE_PORT}),
 }
 #: The target set for Double DQN + PER (printed, not checked).
 TARGET_SECONDS, TARGET_STEPS = 60.0, 200_000

@@ -64,7 +64,7 @@ def main(argv=None) -> None:
     torch.set_num_threads(1)
     port_map = world.training_harbour() if args.port == "harbour" else world.bundled()
     env = portdock.PortDockingEnv(port_map, wind="medium")
-    changes = {"double": False, "prioritized": False} if args.plain else {}
+    changes = {"target": "dqn", "prioritized": False} if args.plain else {}
     cfg = book_config(total_steps=100_000, **changes)
     name = "DQN" if args.plain else "Double DQN + PER"
     for m in args.members:

@@ -20,7 +20,7 @@ Both learn the same task the same way (the book's settings, :func:`portdock.lear
   counts as near-optimal at the third near-optimal evaluation in a row, and stops there.
 
 SB3's DQN is plain DQN (uniform replay, eq. (3) target), so the like-for-like row is ours
-with ``double=False, prioritized=False``; ours with Double DQN + PER (the book's default)
+with ``target="dqn", prioritized=False``; ours with Double DQN + PER (the book's default)
 is shown too, and finally each of the two with all seeds stacked in one
 :class:`portdock.learn.dqn.DQN` (one batched network call per step for every seed; it stops
 once every seed counts), against SB3 training the same seeds one after another. Seconds are ``train s`` (collecting and learning; evaluations excluded),
@@ -260,7 +260,7 @@ def main(argv=None) -> None:
     seeds = list(range(1 if args.quick and args.seeds == 5 else args.seeds))
     hidden = tuple(int(h) for h in args.hidden.split(",") if h)
     cfg = book_config(total_steps=args.max_steps, eval_every=args.eval_every, hidden=hidden,
-                      double=False, prioritized=False)
+                      target="dqn", prioritized=False)
     env = make_env(args.port)
     print(header(packages=f"stable-baselines3 {sb3.__version__}, gymnasium {gym.__version__}"))
     print(f"map     : {env.model.port_map.name} {env.model.shape[0]}x{env.model.shape[1]}, "

@@ -32,7 +32,8 @@ from pathlib import Path
 __all__ = ["LEARNING_MODULES", "source_hash", "git_commit", "machine", "provenance", "restamp"]
 
 #: The package modules whose code the :func:`source_hash` covers.
-LEARNING_MODULES = ("learn/config", "learn/presets", "learn/shaping", "learn/starts", "learn/dqn", "learn/loop",
+LEARNING_MODULES = ("learn/config", "learn/presets", "learn/shaping", "learn/starts", "learn/learner", "learn/targets",
+                    "learn/dqn", "learn/loop",
                     "learn/state", "learn/pbt", "learn/improved", "learn/schedules", "learn/networks",
                     "learn/optimizer", "learn/replay", "learn/prioritized", "learn/sumtree", "world/model", "world/wind", "world/expansion", "world/vector",
                     "world/env", "exact/paths", "exact/values", "exact/cost", "exact/evaluation", "stats/runs",

@@ -90,7 +90,8 @@ def cases() -> dict:
     from portdock.learn.presets import book_config
     from portdock.learn.improved import improved_pbt, learner_config, train
     from portdock.learn.pbt import PBT
-    from portdock.learn.qlearning import QLearningConfig, train_q_learning
+    from portdock.learn.qlearner import train_q_learning
+    from portdock.learn.qlearning import QLearningConfig
 
     torch.set_num_threads(1)
     env = PortDockingEnv(world.training_harbour(), wind="medium", wind_seed=1)
@@ -105,12 +106,12 @@ def cases() -> dict:
 
     small = book_config(total_steps=1_600, learning_starts=200, eval_every=400, n_envs=4, hidden=(32, 32))
     arms = {
-        "dqn": dict(double=False, prioritized=False),
-        "ddqn": dict(double=True, prioritized=False),
-        "ddqn_untabulated": dict(double=True, prioritized=False, target_update_period=2, batch_size=32),
-        "dqn_untabulated": dict(double=False, prioritized=True, target_update_period=3, batch_size=32),
-        "no_target_network": dict(double=False, prioritized=False, target_network=False),
-        "ddqn_per_eq7": dict(double=True, prioritized=True, epsilon="paper", beta_end=1.0),
+        "dqn": dict(target="dqn", prioritized=False),
+        "ddqn": dict(target="double", prioritized=False),
+        "ddqn_untabulated": dict(target="double", prioritized=False, target_update_period=2, batch_size=32),
+        "dqn_untabulated": dict(target="dqn", prioritized=True, target_update_period=3, batch_size=32),
+        "no_target_network": dict(target="none", prioritized=False),
+        "ddqn_per_eq7": dict(target="double", prioritized=True, epsilon="paper", beta_end=1.0),
         "distance_shaping_exponential": dict(potential="distance", epsilon="exponential", features="local"),
         "chart_q_start_share": dict(potential="chart_q", start_share=0.5, features="coords"),
     }
@@ -126,7 +127,7 @@ def cases() -> dict:
     for ranking in ("returns", "exact"):
         pop = PBT(env, members, improved_pbt(seed=2, members=4, interval=60, ranking=ranking))
         pop.run(progress=False)
-        out[f"pbt_{ranking}"] = {"histories": [_plain(h) for h in pop.agent.histories],
+        out[f"pbt_{ranking}"] = {"histories": [_plain(h) for h in pop.histories],
                                  "weights": _weights_digest(pop.agent), "lineage": pop.lineage,
                                  "lr_history": pop.lr_history, "eval_history": pop.eval_history,
                                  "schedule": pop.schedule_of(pop.best_member())}

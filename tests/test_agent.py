@@ -64,7 +64,7 @@ def test_q_table_of_a_population_a_tabular_table_and_refusals(env):
 
 def test_double_dqn_target_differs_from_dqn_target_as_eq4_says():
     env = small_env()
-    agent = DQN(env, dataclasses.replace(TINY, double=True), seeds=[0])
+    agent = DQN(env, dataclasses.replace(TINY, target="double"), seeds=[0])
     set_constant_q(agent.online, [1.0, 3.0, 2.0, 0.0])   # online net picks a* = 1
     set_constant_q(agent.target, [5.0, 0.5, 4.0, 2.0])   # target net's max is 5, its value at a* is 0.5
     r = np.array([[0.25, -1.0]], dtype=np.float32)
@@ -72,13 +72,13 @@ def test_double_dqn_target_differs_from_dqn_target_as_eq4_says():
     done = np.array([[False, True]])
     y_double = agent.td_targets(r, s2, done)
     np.testing.assert_allclose(y_double, [[0.25 + 0.95 * 0.5, -1.0]], rtol=1e-6)
-    agent_dqn = DQN(env, dataclasses.replace(TINY, double=False), seeds=[0])
+    agent_dqn = DQN(env, dataclasses.replace(TINY, target="dqn"), seeds=[0])
     agent_dqn.online.load_state_dict(agent.online.state_dict())
     agent_dqn.target.load_state_dict(agent.target.state_dict())
     y_dqn = agent_dqn.td_targets(r, s2, done)
     np.testing.assert_allclose(y_dqn, [[0.25 + 0.95 * 5.0, -1.0]], rtol=1e-6)
     # no target network (eq. 2): bootstrap from the online net's own max, 3
-    agent_nt = DQN(env, dataclasses.replace(TINY, double=False, target_network=False), seeds=[0])
+    agent_nt = DQN(env, dataclasses.replace(TINY, target="none"), seeds=[0])
     agent_nt.online.load_state_dict(agent.online.state_dict())
     np.testing.assert_allclose(agent_nt.td_targets(r, s2, done), [[0.25 + 0.95 * 3.0, -1.0]], rtol=1e-6)
 

@@ -1,4 +1,4 @@
-"""portdock.learn.config and presets: the bootstrapped target as one named choice, torch-free configs."""
+"""portdock.learn.config and presets: the bootstrapped target as one field, torch-free configs."""
 
 import json
 import subprocess
@@ -8,30 +8,39 @@ import pytest
 
 import dataclasses
 
-from portdock.learn.config import TARGETS, DQNConfig
+from portdock.learn.config import DQNConfig
 from portdock.learn.presets import book_config
+from portdock.learn.targets import TARGETS
 
 from dqn_cases import TINY
 
 
-def test_target_names_the_bootstrap_each_pair_of_fields_gives():
+def test_the_target_is_one_field():
     assert DQNConfig().target == "double"  # the paper's learner by default
-    assert DQNConfig(double=False).target == "dqn"
-    assert DQNConfig(double=False, target_network=False).target == "none"
-    assert DQNConfig(double=True, target_network=False).target == "none"  # online net chooses and evaluates
+    assert not any(f.name in ("double", "target_network") for f in dataclasses.fields(DQNConfig))
     for name in TARGETS:
-        assert DQNConfig().with_target(name).target == name
+        assert DQNConfig(target=name).target == name
         assert book_config(target=name).target == name
-    with pytest.raises(ValueError, match="target must be one of 'double', 'dqn', 'none'"):
-        DQNConfig().with_target("triple")
+    with pytest.raises(ValueError, match="target must be one of 'double', 'dqn', 'none', got 'triple'"):
+        DQNConfig(target="triple")
 
 
-def test_stored_configs_keep_their_fields():
-    """Checkpoints, results files and --config files store double/target_network, never `target`."""
+def test_stored_configs_store_the_target():
+    """Checkpoints, results files and --config files store `target`, and round-trip."""
     cfg = book_config(target="dqn")
     data = json.loads(cfg.to_json())
-    assert "target" not in data and (data["double"], data["target_network"]) == (False, True)
+    assert data["target"] == "dqn" and "double" not in data and "target_network" not in data
     assert DQNConfig.from_json(cfg.to_json()) == cfg
+
+
+@pytest.mark.parametrize("double, network, target", [(True, True, "double"), (False, True, "dqn"),
+                                                     (False, False, "none"), (True, False, "none")])
+def test_configs_stored_before_the_target_was_one_field_still_load(double, network, target):
+    """The JSON of older checkpoints and results files (its booleans ``double`` and ``target_network``)."""
+    data = json.loads(book_config().to_json())
+    del data["target"]
+    data.update(double=double, target_network=network)
+    assert DQNConfig.from_json(json.dumps(data)) == book_config(target=target)
 
 
 def test_config_and_presets_load_without_torch():
@@ -62,7 +71,7 @@ def test_config_validation_and_json_round_trip():
     for field, value in [("max_grad_norm", -1.0), ("learning_rate", -1e-3), ("huber_delta", 0.0),
                          ("updates_per_iteration", 0), ("epsilon_fraction", -1.0), ("learning_starts", -5),
                          ("batch_size", 2.5), ("batch_size", "32"), ("beta_end", -0.1), ("hidden", 5),
-                         ("epsilon_end", 1.5), ("epsilon_start", 0.0), ("double", 1), ("features", "pixels"),
+                         ("epsilon_end", 1.5), ("epsilon_start", 0.0), ("target", 1), ("features", "pixels"),
                          ("learning_rate", float("nan"))]:
         with pytest.raises(ValueError, match=field):
             DQNConfig(**{field: value})

@@ -32,9 +32,9 @@ def test_the_arms_differ_only_in_what_the_paper_changes():
     configs = {a: improved.learner_config(a) for a in improved.LEARNERS}
     base = dataclasses.asdict(configs["ddqn_per"])
     diffs = {a: {k for k, v in dataclasses.asdict(c).items() if base[k] != v} for a, c in configs.items()}
-    assert diffs == {"dqn": {"double", "prioritized"}, "ddqn": {"prioritized"}, "ddqn_per": set(),
+    assert diffs == {"dqn": {"target", "prioritized"}, "ddqn": {"prioritized"}, "ddqn_per": set(),
                      "improved": {"epsilon"}}
-    assert configs["improved"].epsilon == "paper" and configs["dqn"].double is False
+    assert configs["improved"].epsilon == "paper" and configs["dqn"].target == "dqn"
 
 
 def test_unknown_learner_is_one_clear_line():

@@ -231,7 +231,7 @@ def _check_update(hand, ref, s, q, y, cfg, norms) -> None:
 
 def test_dqn_update_without_target_network_or_double_matches_too():
     env = PortDockingEnv(world.training_harbour(), wind="low")
-    for changes in ({"double": False}, {"double": False, "target_network": False}, {"prioritized": False}):
+    for changes in ({"target": "dqn"}, {"target": "none"}, {"prioritized": False}):
         cfg = book_config(total_steps=2_000, learning_starts=500, n_envs=4, hidden=(8,), **changes)
         hand, ref = (DQN(env, cfg, seeds=[1]) for _ in range(2))
         for agent in (hand, ref):
@@ -251,8 +251,8 @@ def test_td_targets_from_the_target_network_match_its_table():
     """On large ports the target net is evaluated per minibatch instead of tabulated: same targets."""
     env = PortDockingEnv(world.training_harbour(), wind="medium")
     for double in (True, False):
-        agent = DQN(env, book_config(total_steps=2_000, learning_starts=500, n_envs=4, hidden=(16,), double=double),
-                    seeds=[0, 3])
+        agent = DQN(env, book_config(total_steps=2_000, learning_starts=500, n_envs=4, hidden=(16,),
+                                     target="double" if double else "dqn"), seeds=[0, 3])
         agent.run(until=1_000, progress=False)  # the online and target nets now differ
         s = agent.replay.sample(32, agent.beta())
         assert agent.tabulate_target

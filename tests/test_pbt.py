@@ -177,7 +177,7 @@ def test_a_saved_population_continues_exactly(tmp_path):
     resumed.run(until=1_200, progress=False)
     assert resumed.lineage == straight.lineage and resumed.lr_history == straight.lr_history
     strip = lambda h: {k: v for k, v in h.items() if k not in ("eval/seconds", "charts/SPS")}
-    assert [strip(h) for h in resumed.agent.histories] == [strip(h) for h in straight.agent.histories]
+    assert [strip(h) for h in resumed.histories] == [strip(h) for h in straight.histories]
 
 
 def test_stop_ends_a_population_early_right_after_an_evaluation():
@@ -185,8 +185,8 @@ def test_stop_ends_a_population_early_right_after_an_evaluation():
     asked = []
 
     def stop(p):
-        asked.append((p.agent.step, p.agent.histories[0]["eval/step"][-1]))
-        return p.agent.step >= 400
+        asked.append((p.step, p.histories[0]["eval/step"][-1]))
+        return p.step >= 400
 
     pop.run(until=1_200, progress=False, stop=stop)
     every = pop.agent.config.eval_every

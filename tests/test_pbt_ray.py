@@ -207,7 +207,7 @@ def test_a_ray_population_keeps_the_in_process_record_and_survives_a_killed_work
     pop = PBT(env, config, POP)
     pop.run(progress=False)
     assert rec.eval_history["updates"] == pop.eval_history["updates"] and rec.agent.updates == pop.agent.updates
-    assert [len(h["eval/score"]) for h in rec.agent.histories] == [len(h["eval/score"]) for h in pop.agent.histories]
+    assert [len(h["eval/score"]) for h in rec.histories] == [len(h["eval/score"]) for h in pop.histories]
     assert rec.lr_history["lr"][0] == pop.lr_history["lr"][0]
     # one copy per round (25 % of 4), bottom to top by the ranked Eval, with the recorded rates
     rounds = rec.eval_history["updates"]

@@ -9,7 +9,8 @@ from conftest import make_env
 from portdock import PortDockingEnv, PortMap, world, exact
 from portdock.exact.evaluation import Scorer, greedy_policy
 from portdock.learn.loop import HISTORY_KEYS
-from portdock.learn.qlearning import QLearningConfig, td_update, train_q_learning, steps_to_near_optimal
+from portdock.learn.qlearner import train_q_learning
+from portdock.learn.qlearning import QLearningConfig, td_update, steps_to_near_optimal
 from portdock.learn.starts import exploring_start_states
 from portdock.learn.schedules import ConstantSchedule, LinearSchedule
 

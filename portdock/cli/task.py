@@ -91,7 +91,7 @@ def _config_fields(args) -> dict:
                        f"got a {type(fields).__name__}")
     from ..learn.config import DQNConfig  # no torch: a bad file fails fast
 
-    known = {f.name for f in dataclasses.fields(DQNConfig)} | {"target"}
+    known = {f.name for f in dataclasses.fields(DQNConfig)}
     unknown = sorted(set(fields) - known)
     if unknown:
         import difflib
@@ -120,11 +120,8 @@ def config_from_args(args, port_map, fields=None):
     else:
         cfg = large_port_config() if large else book_config()
     if fields:
-        fields = dict(fields)
-        target = fields.pop("target", None)  # the named choice of DQNConfig.target, as a field
         try:
             cfg = dataclasses.replace(cfg, **fields)  # DQNConfig checks every value
-            cfg = cfg if target is None else cfg.with_target(target)
         except (ValueError, TypeError) as err:
             raise CLIError(f"--config {args.config}: {err}") from None
     changes = {}

@@ -2,19 +2,23 @@
 
 One concept per module:
 
-- :mod:`~portdock.learn.qlearning` (the tabular update, eq. 1) and
-  :mod:`~portdock.learn.qlearner` (tabular Q-learning in the shared loop), chapter 2;
-- :mod:`~portdock.learn.config` (:class:`DQNConfig`, no torch), :mod:`~portdock.learn.presets`,
-  :mod:`~portdock.learn.networks`, :mod:`~portdock.learn.optimizer`,
-  :mod:`~portdock.learn.shaping` and :mod:`~portdock.learn.dqn` (:class:`DQN`, eqs. 2-4),
-  chapters 3-4;
+- :mod:`~portdock.learn.learner` (:class:`Learner`, the protocol every learner satisfies) and
+  :mod:`~portdock.learn.loop` (the training loop they share);
+- :mod:`~portdock.learn.qlearning` (the tabular update, eq. (1), :func:`td_update`) and
+  :mod:`~portdock.learn.qlearner` (:class:`QLearner`, tabular Q-learning), chapter 2;
+- :mod:`~portdock.learn.targets` (the bootstrapped targets of eqs. (2)-(4),
+  :func:`bootstrapped_target`), :mod:`~portdock.learn.config` (:class:`DQNConfig`, no
+  torch), :mod:`~portdock.learn.presets`, :mod:`~portdock.learn.networks`,
+  :mod:`~portdock.learn.optimizer`, :mod:`~portdock.learn.shaping` and
+  :mod:`~portdock.learn.dqn` (:class:`DQN`), chapters 3-4;
 - :mod:`~portdock.learn.replay`, :mod:`~portdock.learn.sumtree` and
-  :mod:`~portdock.learn.prioritized` (eqs. 5-6), chapter 5;
-- :mod:`~portdock.learn.schedules` (eq. 7), chapter 6; :mod:`~portdock.learn.pbt`, chapter 7;
+  :mod:`~portdock.learn.prioritized` (eqs. (5)-(6): :func:`priority`,
+  :func:`sampling_probability`, :func:`importance_weights`), chapter 5;
+- :mod:`~portdock.learn.schedules` (eq. (7), :func:`dynamic_epsilon`), chapter 6;
+  :mod:`~portdock.learn.pbt` (:func:`truncation_selection`), chapter 7;
 - :mod:`~portdock.learn.improved` (the paper's learner and its task) and
   :mod:`~portdock.learn.table2`, chapter 8;
-- :mod:`~portdock.learn.loop` (the training loop every learner shares),
-  :mod:`~portdock.learn.starts`, :mod:`~portdock.learn.state`,
+- :mod:`~portdock.learn.starts`, :mod:`~portdock.learn.state`,
   :mod:`~portdock.learn.checkpoint`, :mod:`~portdock.learn.qtable`.
 
 This facade gathers the names a reader imports (``from portdock.learn import DQN``). They
@@ -28,16 +32,20 @@ import importlib
 
 #: each public name of the facade and the module (under ``portdock.learn``) that defines it
 _HOMES = {
-    "QLearningConfig": "qlearning", "train_q_learning": "qlearning", "td_update": "qlearning",
+    "Learner": "learner",
+    "QLearningConfig": "qlearning", "train_q_learning": "qlearner", "td_update": "qlearning",
     "epsilon_greedy": "qlearning", "QLearner": "qlearner",
-    "DQNConfig": "config", "TARGETS": "config", "POTENTIALS": "config", "FEATURES": "config",
+    "TARGETS": "targets", "bootstrapped_target": "targets",
+    "DQNConfig": "config", "POTENTIALS": "config", "FEATURES": "config",
     "book_config": "presets", "large_port_config": "presets", "LARGE_PORT": "presets",
-    "DQN": "dqn", "train_dqn": "loop", "q_table": "qtable", "CHECKPOINT_KEYS": "state",
+    "DQN": "dqn", "train_dqn": "dqn", "q_table": "qtable", "CHECKPOINT_KEYS": "state",
     "distance_potential": "shaping", "chart_potential": "shaping", "chart_action_values": "shaping",
     "state_features": "networks", "StackedQNetwork": "networks", "NumpyQNetwork": "networks",
     "StackedAdam": "optimizer", "ReplayBuffer": "replay", "SumTree": "sumtree",
-    "PrioritizedReplayBuffer": "prioritized", "EPSILONS": "schedules", "epsilon_schedule": "schedules",
-    "PaperEpsilon": "schedules", "PBT": "pbt", "PBTConfig": "pbt", "truncation_selection": "pbt",
+    "PrioritizedReplayBuffer": "prioritized", "priority": "prioritized", "sampling_probability": "prioritized",
+    "importance_weights": "prioritized", "EPSILONS": "schedules", "epsilon_schedule": "schedules",
+    "PaperEpsilon": "schedules", "dynamic_epsilon": "schedules",
+    "PBT": "pbt", "PBTConfig": "pbt", "truncation_selection": "pbt",
     "paper_task": "improved", "learner_config": "improved", "improved_pbt": "improved", "train": "improved",
     "LEARNERS": "improved", "TABLE_II": "table2",
 }

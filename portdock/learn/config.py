@@ -2,8 +2,9 @@
 
 One dataclass with a docstring per field, checked when it is made, so that a bad
 ``--config`` file or ``dataclasses.replace(config, ...)`` fails at once with one line
-that names the field. Which bootstrapped target the learner uses is one named choice,
-:attr:`DQNConfig.target` (``"double"``, ``"dqn"`` or ``"none"``; see :data:`TARGETS`).
+that names the field. Which bootstrapped target the learner uses is one field,
+:attr:`DQNConfig.target` (``"double"``, ``"dqn"`` or ``"none"``; see
+:data:`portdock.learn.targets.TARGETS`).
 
 Introduced in chapter 3, *DQN*.
 """
@@ -18,22 +19,12 @@ import numpy as np
 
 from ..validate import check_fields
 from .schedules import EPSILONS, epsilon_checks, epsilon_schedule
+from .targets import TARGETS
 
-__all__ = ["DQNConfig", "POTENTIALS", "TARGETS", "FEATURES"]
+__all__ = ["DQNConfig", "POTENTIALS", "FEATURES"]
 
 #: The shaping potentials :class:`DQNConfig` knows (its ``potential`` field).
 POTENTIALS = ("distance", "chart", "chart_q")
-
-#: The bootstrapped targets, :attr:`DQNConfig.target`: what each one is, and the
-#: ``double`` / ``target_network`` fields that select it (the fields checkpoints,
-#: results files and ``--config`` files store).
-TARGETS = {
-    "double": ("Double DQN, eq. (4): the online net chooses a*, the target net evaluates it",
-               {"double": True, "target_network": True}),
-    "dqn": ("DQN, eq. (3): the max over the target net", {"double": False, "target_network": True}),
-    "none": ("eq. (2): bootstrap from the online net itself, no target network",
-             {"double": False, "target_network": False}),
-}
 
 #: The state features (the ε schedules, :data:`EPSILONS`, are shared with tabular Q-learning).
 FEATURES = ("fourier", "local", "coords", "onehot")
@@ -54,7 +45,7 @@ class DQNConfig:
     The fields in the first group default to the paper's Table II; the others are this
     package's choices (Table II's "iterations in model update, 10^4" is read as the PBT
     interval, see :mod:`portdock.learn.pbt`). The defaults are Double DQN with prioritized
-    replay, the paper's learner; ``double=False, prioritized=False`` is plain DQN.
+    replay, the paper's learner; ``target="dqn", prioritized=False`` is plain DQN.
     Chapters vary them with ``dataclasses.replace(config, learning_rate=3e-4)`` or
     :func:`book_config`.
     """
@@ -75,12 +66,12 @@ class DQNConfig:
     beta: float = 0.5
     """importance-weight exponent β (Table II: 0.5)"""
     # -- the algorithm ---------------------------------------------------------------
-    double: bool = True
-    """Double DQN target, eq. (4); False gives the DQN target of eq. (3)"""
+    target: str = "double"
+    """the bootstrapped target (:data:`portdock.learn.targets.TARGETS`): "double", the Double
+    DQN target of eq. (4); "dqn", the max over the target network of eq. (3); "none", no
+    target network, the online net bootstraps from itself (eq. (2))"""
     prioritized: bool = True
-    """prioritized replay (eqs. 5-6); False samples uniformly"""
-    target_network: bool = True
-    """bootstrap from a periodically copied target network; False uses the online net (eq. 2)"""
+    """prioritized replay (eqs. (5)-(6)); False samples uniformly"""
     target_update_period: int = 500
     """gradient updates between hard copies into the target network (Algorithm 1, line 15)"""
     beta_end: float | None = None
@@ -137,13 +128,13 @@ class DQNConfig:
     def __post_init__(self):
         if isinstance(self.hidden, list):  # accept a list (JSON, a --config file), store a tuple
             object.__setattr__(self, "hidden", tuple(self.hidden))
-        for name, allowed in (("potential", POTENTIALS), ("features", FEATURES)):
+        for name, allowed in (("target", tuple(TARGETS)), ("potential", POTENTIALS), ("features", FEATURES)):
             if getattr(self, name) not in allowed:
                 raise ValueError(f"{name} must be one of {', '.join(map(repr, allowed))}, got {getattr(self, name)!r}")
         if self.epsilon not in EPSILONS:
             raise ValueError(epsilon_checks(self.epsilon, 1.0, 0.0, 1.0)[0][1])
         check_fields(self, _INTEGERS, _NUMBERS, optional=("train_episode_steps", "beta_end"),
-                     booleans=("double", "prioritized", "target_network", "exploring_starts"))
+                     booleans=("prioritized", "exploring_starts"))
         if not (isinstance(self.hidden, tuple) and all(
                 isinstance(h, (int, np.integer)) and not isinstance(h, bool) and h >= 1 for h in self.hidden)):
             raise ValueError(f"hidden must be a tuple of positive layer widths such as (64, 64), got {self.hidden!r}")
@@ -166,19 +157,6 @@ class DQNConfig:
             epsilon_checks(self.epsilon, self.epsilon_start, self.epsilon_end, self.epsilon_fraction)[4],
         ]
 
-    @property
-    def target(self) -> str:
-        """The bootstrapped target, one of :data:`TARGETS`: ``"double"``, ``"dqn"`` or ``"none"``."""
-        if not self.target_network:
-            return "none"
-        return "double" if self.double else "dqn"
-
-    def with_target(self, target: str) -> "DQNConfig":
-        """A copy that bootstraps with ``target`` (``"double"``, ``"dqn"`` or ``"none"``)."""
-        if target not in TARGETS:
-            raise ValueError(f"target must be one of {', '.join(map(repr, TARGETS))}, got {target!r}")
-        return dataclasses.replace(self, **TARGETS[target][1])
-
     def epsilon_schedule(self):
         """The ε schedule (a callable of the env step) this config describes (:func:`portdock.learn.schedules.epsilon_schedule`)."""
         return epsilon_schedule(self.epsilon, self.epsilon_start, self.epsilon_end, self.epsilon_fraction,
@@ -190,7 +168,14 @@ class DQNConfig:
 
     @classmethod
     def from_json(cls, text: str) -> "DQNConfig":
-        """Rebuild a config from :meth:`to_json`."""
+        """Rebuild a config from :meth:`to_json`.
+
+        Also reads the JSON of checkpoints and results files written before the target
+        was one field (its booleans ``double`` and ``target_network``).
+        """
         data = json.loads(text)
         data["hidden"] = tuple(data["hidden"])
+        if "double" in data or "target_network" in data:  # the stored form before `target`
+            double, network = data.pop("double", True), data.pop("target_network", True)
+            data["target"] = ("double" if double else "dqn") if network else "none"
         return cls(**data)

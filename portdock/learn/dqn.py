@@ -19,8 +19,10 @@ with it. Acting and learning compute in numpy on the networks' own memory
   :meth:`DQN.update`; copy the weights into the target network every
   ``target_update_period`` updates (line 15).
 
-The loop, its evaluations, callbacks and checkpoints are :mod:`portdock.learn.loop`;
-the saved state is :mod:`portdock.learn.state`.
+The loop, its evaluations, callbacks and checkpoints come from the learner protocol
+(:class:`portdock.learn.learner.Learner`, :mod:`portdock.learn.loop`); the bootstrapped
+targets of eqs. (2)-(4) are :func:`portdock.learn.targets.bootstrapped_target`; the saved
+state is :mod:`portdock.learn.state`.
 
 Introduced in chapter 3, *DQN*; Double DQN in chapter 4, prioritized replay in chapter 5.
 """
@@ -36,17 +38,19 @@ from ..exact.evaluation import Scorer
 from ..world.vector import BatchedPortEnv
 from . import loop, state
 from .config import DQNConfig
+from .learner import Learner
 from .networks import NumpyQNetwork, StackedQNetwork, state_features
 from .optimizer import StackedAdam, flush_denormals
 from .prioritized import PrioritizedReplayBuffer
 from .replay import ReplayBuffer
 from .shaping import shaping_terms
 from .starts import training_starts
+from .targets import bootstrapped_target
 
-__all__ = ["DQN"]
+__all__ = ["DQN", "train_dqn"]
 
 
-class DQN:
+class DQN(Learner):
     """``M`` DQN / Double DQN learners trained side by side, one per seed.
 
     Args:
@@ -184,31 +188,26 @@ class DQN:
     def td_targets(self, rewards, next_states, terminated, q_next_online=None) -> np.ndarray:
         """Bootstrapped targets ``(M, B)`` of :attr:`DQNConfig.target`: eq. (2), (3) or (4).
 
-        ``rewards``, ``next_states`` and ``terminated`` are ``(M, B)`` arrays;
-        ``q_next_online`` the online net's Q-values at ``next_states`` if already computed
-        (:meth:`update` gets them in the same forward pass as the sampled states).
+        Looks up the next-state values the target needs and hands them to
+        :func:`portdock.learn.targets.bootstrapped_target`. ``rewards``, ``next_states``
+        and ``terminated`` are ``(M, B)`` arrays; ``q_next_online`` the online net's
+        Q-values at ``next_states`` if already computed (:meth:`update` gets them in the
+        same forward pass as the sampled states).
         """
         cfg, target = self.config, self.config.target
         if q_next_online is None and target != "dqn":
             q_next_online = self.net.q_values(next_states)
         if target == "none":
-            q_next = q_next_online  # eq. (2): bootstrap from the online net itself
+            q_next_target = None
         elif self.tabulate_target:
-            q_next = self.target_values()[self._rows, next_states]  # (M, B, A)
+            q_next_target = self.target_values()[self._rows, next_states]  # (M, B, A)
         else:
-            q_next = self.target_net.q_values(next_states)
+            q_next_target = self.target_net.q_values(next_states)
         if self.advice is not None:  # the learner's action values are the net's plus the advice
             a_next = self.advice[next_states]
-            q_next = q_next + a_next
             q_next_online = None if q_next_online is None else q_next_online + a_next
-        if target == "double":
-            # Double DQN (eq. 4 as the paper's text and Algorithm 1, line 10 read it, see
-            # chapter 4): choose a* with the online net, evaluate it with the target net
-            a_star = q_next_online.argmax(axis=-1)
-            v_next = q_next[self._rows, np.arange(a_star.shape[1]), a_star]
-        else:
-            v_next = q_next.max(axis=-1)  # eq. (3): max over the target net (eq. 2: the online net)
-        return rewards + np.where(terminated, 0.0, cfg.gamma).astype(np.float32) * v_next  # r + γ (1 - done) v'
+            q_next_target = None if q_next_target is None else q_next_target + a_next
+        return bootstrapped_target(target, rewards, terminated, cfg.gamma, q_next_online, q_next_target)
 
     def learn(self) -> None:
         """``updates_per_iteration`` gradient steps, once ``learning_starts`` env steps are taken."""
@@ -255,10 +254,6 @@ class DQN:
             self.target.load_state_dict(self.online.state_dict())  # line 15
 
     # -- values and scores -----------------------------------------------------------
-    def greedy_policies(self) -> np.ndarray:
-        """``(M, S)`` greedy action of every learner in every state."""
-        return self.action_values().argmax(axis=-1)
-
     def action_values(self) -> np.ndarray:
         """``(M, S, A)`` every learner's action values at every state (the advice included)."""
         q = self.net.q_values(self._all_states)
@@ -275,24 +270,7 @@ class DQN:
         self._loss_count = 0
         return losses
 
-    def score_policies(self, policies) -> list:
-        """The exact :class:`portdock.exact.evaluation.Score` of each policy (``(M, S)``, one per learner).
-
-        All in one evaluation (``scorer.many``); a ``scorer`` that is a plain function of
-        one policy is called once per policy.
-        """
-        many = getattr(self.scorer, "many", None)
-        return many(policies) if many is not None else [self.scorer(p) for p in policies]
-
-    # -- the loop and checkpoints (portdock.learn.loop, portdock.learn.state) ------
-    def evaluate(self, sps: float) -> None:
-        """Score every learner's greedy policy exactly and append to its history (:func:`loop.evaluate`)."""
-        loop.evaluate(self, sps)
-
-    def run(self, until: int | None = None, progress: bool = True, **kwargs) -> list[dict]:
-        """Train until ``until`` env steps per learner; see :func:`portdock.learn.loop.run`."""
-        return loop.run(self, until, progress, **kwargs)
-
+    # -- checkpoints (portdock.learn.state); the loop is the Learner base's ----------
     def save(self, path):
         """Write a checkpoint atomically: the previous file survives any failure."""
         return state.save(self, path)
@@ -311,3 +289,7 @@ class DQN:
         """Rebuild a :class:`DQN` from :meth:`state_dict` (checked by the caller to be for ``env``)."""
         return state.from_state_dict(cls, saved, env)
 
+
+def train_dqn(env, config, seeds=(0,), progress: bool = True, **run_kwargs) -> list[dict]:
+    """Train one learner per seed side by side and return their histories."""
+    return DQN(env, config, seeds).run(progress=progress, **run_kwargs)

@@ -103,10 +103,10 @@ def base_config(port_map=None, **changes) -> DQNConfig:
 
 
 #: What each arm changes in :func:`base_config`.
-ARM_CHANGES = {"dqn": {"double": False, "prioritized": False},
-               "ddqn": {"double": True, "prioritized": False},
-               "ddqn_per": {"double": True, "prioritized": True},
-               "improved": {"double": True, "prioritized": True, "epsilon": "paper"}}
+ARM_CHANGES = {"dqn": {"target": "dqn", "prioritized": False},
+               "ddqn": {"target": "double", "prioritized": False},
+               "ddqn_per": {"target": "double", "prioritized": True},
+               "improved": {"target": "double", "prioritized": True, "epsilon": "paper"}}
 
 
 def learner_config(learner: str, port_map=None, **changes) -> DQNConfig:
@@ -205,32 +205,29 @@ def train(env, learner: str = "improved", seeds=(0,), config: DQNConfig | None =
 
         if resume and checkpoint_path is not None and Path(checkpoint_path).is_file():
             runner = PBT.load(checkpoint_path, env)
-            _check_resumed(checkpoint_path, runner.agent.config, config, runner.pbt, pbt)
+            _check_resumed(checkpoint_path, runner.config, config, runner.pbt, pbt)
         else:
             runner = PBT(env, config, pbt)
-        runner.run(until=until, progress=progress, stop=lambda p: should_stop(p.agent.histories),
-                   checkpoint_path=checkpoint_path, checkpoint_every=checkpoint_every)
-        agent = runner.agent
     else:
         from pathlib import Path
 
         if resume and checkpoint_path is not None and Path(checkpoint_path).is_file():
-            runner = agent = DQN.load(checkpoint_path, env)
-            _check_resumed(checkpoint_path, agent.config, config)
-            if agent.seeds != seeds:
-                raise ValueError(f"the checkpoint {checkpoint_path} holds seeds {agent.seeds}, not {seeds}; "
+            runner = DQN.load(checkpoint_path, env)
+            _check_resumed(checkpoint_path, runner.config, config)
+            if runner.seeds != seeds:
+                raise ValueError(f"the checkpoint {checkpoint_path} holds seeds {runner.seeds}, not {seeds}; "
                                  "remove it to start afresh")
         else:
-            runner = agent = DQN(env, config, seeds=seeds)
-        agent.run(until=until, progress=progress, stop=lambda a: should_stop(a.histories),
-                  checkpoint_path=checkpoint_path, checkpoint_every=checkpoint_every)
+            runner = DQN(env, config, seeds=seeds)
+    runner.run(until=until, progress=progress, stop=lambda r: should_stop(r.histories),
+               checkpoint_path=checkpoint_path, checkpoint_every=checkpoint_every)
     seconds = time.perf_counter() - t0
-    best = best_learner(agent.histories)
+    best = best_learner(runner.histories)
     extra = {}
     if learner == "improved":
         extra = {"lineage": runner.lineage, "lr_history": runner.lr_history, "eval_history": runner.eval_history,
                  "schedule": runner.schedule_of(best)}
-    return Trained(learner, agent.greedy_policies(), agent.histories, best, seconds, extra, runner)
+    return Trained(learner, runner.greedy_policies(), runner.histories, best, seconds, extra, runner)
 
 
 def train_cached(env, learner: str = "improved", seeds=(0,), config: DQNConfig | None = None,

@@ -1,8 +1,9 @@
 """The training loop of every learner: evaluations, callbacks, checkpoints, Ctrl-C.
 
-One loop for tabular Q-learning (:class:`portdock.learn.qlearner.QLearner`) and DQN
-(:class:`portdock.learn.dqn.DQN`). :func:`run` alternates the agent's ``collect()`` (one step of
-every learner's episodes) and ``learn()`` (eq. 1 on that batch, or DQN's gradient steps),
+One loop for every :class:`portdock.learn.learner.Learner`: tabular Q-learning, DQN and a
+PBT population. :func:`run` alternates the agent's ``collect()`` (one step of every
+learner's episodes) and ``learn()`` (eq. (1) on that batch, DQN's gradient steps, or those
+and a PBT round),
 scores the greedy policies exactly every ``eval_every`` env steps and once more at the end
 of the budget (:func:`evaluate`, into the one history format of :data:`HISTORY_KEYS`),
 asks a callback after every iteration (Population Based Training hooks in here) and a
@@ -10,10 +11,8 @@ stopping rule after every evaluation, saves checkpoints and turns a Ctrl-C into 
 checkpoint and a :class:`KeyboardInterrupt` between two iterations, so an interrupt loses
 no run.
 
-An agent has ``config`` (with ``total_steps``, ``eval_every`` and ``n_envs``), ``members``,
-``step``, ``updates``, ``seconds``, ``histories``, ``model``, ``potential``, ``epsilon``
-(a schedule), ``label`` and the methods ``collect``, ``learn``, ``action_values``,
-``score_policies``, ``learning_rates``, ``take_losses``, ``evaluate`` and ``save``.
+What an agent must have is the protocol of :class:`portdock.learn.learner.Learner`; this
+module imports no learner.
 
 Introduced in chapter 2, *Tabular Q-learning*, and used from chapter 3, *DQN*, on.
 """
@@ -30,7 +29,7 @@ from tqdm.auto import tqdm
 
 from ..exact.evaluation import first_near_optimal
 
-__all__ = ["HISTORY_KEYS", "new_history", "evaluate", "run", "train_dqn"]
+__all__ = ["HISTORY_KEYS", "new_history", "evaluate", "run"]
 
 #: The entries of a learner's history, the same for every learner: per finished episode
 #: (``charts/episodic_return``, ``charts/episode_step``) and per evaluation (all the others).
@@ -171,9 +170,3 @@ def deferred_interrupt():
     finally:
         signal.signal(signal.SIGINT, previous)
 
-
-def train_dqn(env, config, seeds=(0,), progress: bool = True, **run_kwargs) -> list[dict]:
-    """Train one learner per seed side by side and return their histories."""
-    from .dqn import DQN
-
-    return DQN(env, config, seeds).run(progress=progress, **run_kwargs)

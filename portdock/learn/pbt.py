@@ -29,8 +29,9 @@ import numpy as np
 import torch
 
 from . import checkpoint as ckpt
-from .dqn import DQN
 from .config import DQNConfig
+from .dqn import DQN
+from .learner import Learner
 
 __all__ = ["PBTConfig", "PBT", "truncation_selection", "replay_schedule", "late_moments"]
 
@@ -90,8 +91,13 @@ def truncation_selection(evals: np.ndarray, fraction: float) -> tuple[np.ndarray
     return np.sort(order[:k]), np.sort(order[-k:])
 
 
-class PBT:
+class PBT(Learner):
     """A population of learners whose learning rates evolve while they train.
+
+    A :class:`portdock.learn.learner.Learner`: the members are one :class:`DQN`
+    (:attr:`agent`); :meth:`collect` is theirs, :meth:`learn` is theirs followed by an
+    exploit/explore round whenever one is due, and ``histories``, ``greedy_policies``,
+    ``score_policies`` and ``evaluate`` are the members'.
 
     Args:
         env: the task (a :class:`portdock.PortDockingEnv`).
@@ -99,8 +105,12 @@ class PBT:
         pbt: a :class:`PBTConfig`.
     """
 
+    #: the progress bar's label
+    label = "PBT"
+
     def __init__(self, env, config: DQNConfig, pbt: PBTConfig = PBTConfig()):
         self.pbt = pbt
+        self.config = config
         self.rng = np.random.default_rng([pbt.seed, 7])
         lo, hi = np.log(pbt.lr_range[0]), np.log(pbt.lr_range[1])
         lrs = np.exp(self.rng.uniform(lo, hi, size=pbt.members))  # step 1
@@ -110,6 +120,57 @@ class PBT:
         self.lr_history = {"updates": [0], "lr": [lrs.astype(float).tolist()]}
         self.eval_history = {"updates": [], "eval": [], "score": [], "near_optimal": []}
         self._last = -1  # the update count of the last exploit/explore round
+
+    # -- the learner protocol: the members' ------------------------------------------
+    @property
+    def histories(self) -> list[dict]:
+        """The members' histories (one per member, see :class:`DQN`)."""
+        return self.agent.histories
+
+    @property
+    def members(self) -> int:
+        """The population's size."""
+        return self.agent.members
+
+    @property
+    def step(self) -> int:
+        """Env steps per member."""
+        return self.agent.step
+
+    @property
+    def updates(self) -> int:
+        """Gradient updates per member."""
+        return self.agent.updates
+
+    @property
+    def seconds(self) -> float:
+        """Seconds spent training (the members' clock)."""
+        return self.agent.seconds
+
+    @seconds.setter
+    def seconds(self, value: float) -> None:
+        self.agent.seconds = value
+
+    def collect(self) -> None:
+        """Step every member's episodes once (:meth:`DQN.collect`)."""
+        self.agent.collect()
+
+    def learn(self) -> None:
+        """The members' gradient steps (:meth:`DQN.learn`), then a PBT round when one is due."""
+        self.agent.learn()
+        self.after_iteration(self.agent)
+
+    def action_values(self) -> np.ndarray:
+        """``(M, S, A)`` every member's action values at every state."""
+        return self.agent.action_values()
+
+    def score_policies(self, policies) -> list:
+        """The exact score of each policy, by the members' scorer (:meth:`DQN.score_policies`)."""
+        return self.agent.score_policies(policies)
+
+    def evaluate(self, sps: float) -> None:
+        """Score every member's greedy policy exactly into its history (:meth:`DQN.evaluate`)."""
+        self.agent.evaluate(sps)
 
     # -- steps 3, 5, 6 ---------------------------------------------------------------
     def member_evals(self) -> np.ndarray:
@@ -168,27 +229,23 @@ class PBT:
 
     def after_iteration(self, agent: DQN) -> bool:
         """Run :meth:`exploit_and_explore` when ``agent`` has just passed a multiple of the PBT
-        interval (in updates); the training loop calls it after every iteration. Returns False."""
+        interval (in updates); :meth:`learn` calls it after every iteration. Returns False."""
         if agent.updates > 0 and agent.updates % self.pbt.interval < agent.config.updates_per_iteration \
                 and agent.updates != self._last:
             self._last = agent.updates
             self.exploit_and_explore()
         return False
 
-    def run(self, until: int | None = None, progress: bool = True, stop=None, checkpoint_path=None,
-            checkpoint_every: int | None = None) -> list[dict]:
-        """Train the population; returns the members' histories (see :class:`DQN`).
+    def run(self, until: int | None = None, progress: bool = True, **kwargs) -> list[dict]:
+        """Train the population; returns the members' histories (:func:`portdock.learn.loop.run`).
 
         ``stop(pbt)``, if given, is asked right after every evaluation and a true answer
         ends training with the weights just evaluated (say, once the best member counts as
-        near-optimal). With
-        ``checkpoint_path`` the whole population (with its lineage and the generator of
-        its exploit/explore steps) is saved every ``checkpoint_every`` env steps, at the
-        end and on Ctrl-C; :meth:`load` continues it exactly.
+        near-optimal). With ``checkpoint_path`` the whole population (with its lineage and
+        the generator of its exploit/explore steps) is saved every ``checkpoint_every`` env
+        steps, at the end and on Ctrl-C; :meth:`load` continues it exactly.
         """
-        return self.agent.run(until=until, progress=progress, callback=self.after_iteration, checkpoint_path=checkpoint_path,
-                              checkpoint_every=checkpoint_every, saver=self.save,
-                              stop=None if stop is None else (lambda agent: bool(stop(self))))
+        return super().run(until, progress, **kwargs)
 
     # -- checkpoints -----------------------------------------------------------------
     def state_dict(self) -> dict:
@@ -219,6 +276,7 @@ class PBT:
         self.rng = np.random.default_rng()
         self.rng.bit_generator.state = json.loads(state["pbt_rng"])
         self.agent = DQN.from_state_dict(state, env)
+        self.config = self.agent.config
         self.lineage = json.loads(state["lineage"])
         self.lr_history = json.loads(state["lr_history"])
         self.eval_history = json.loads(state["eval_history"])
@@ -228,7 +286,7 @@ class PBT:
     # -- what the population found -------------------------------------------------
     def best_member(self) -> int:
         """The member with the best final exact score (worst start)."""
-        scores = [min(h["eval/score"][-1]) if h["eval/score"] else -np.inf for h in self.agent.histories]
+        scores = [min(h["eval/score"][-1]) if h["eval/score"] else -np.inf for h in self.histories]
         return int(np.argmax(scores))
 
     def schedule_of(self, member: int) -> list[tuple[int, float]]:
@@ -284,7 +342,7 @@ def late_moments(learners, at) -> tuple[np.ndarray, np.ndarray]:
     """
     at = [int(u) for u in at]
     if isinstance(learners, PBT):
-        histories = learners.agent.histories
+        histories = learners.histories
         rounds = learners.eval_history["updates"]
         idx = [rounds.index(u) for u in at]
         scores = np.array([learners.eval_history["score"][i] for i in idx]).T.reshape(len(histories), len(at))

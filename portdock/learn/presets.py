@@ -11,16 +11,13 @@ from __future__ import annotations
 import dataclasses
 from types import MappingProxyType
 
-from .config import TARGETS, DQNConfig
+from .config import DQNConfig
 
 __all__ = ["book_config", "large_port_config", "LARGE_PORT"]
 
 
 def book_config(**changes) -> DQNConfig:
-    """The settings the book's chapters use, with ``changes`` applied.
-
-    ``changes`` may name the bootstrapped target as ``target="double" | "dqn" | "none"``
-    (see :data:`portdock.learn.config.TARGETS`) instead of its fields.
+    """The settings the book's chapters use, with ``changes`` applied (``dataclasses.replace``).
 
     Deviations from Table II, each shown in a chapter: ``gamma=0.99`` (with 0.9 the
     optimal discounted policy never docks, chapter 3), ``learning_rate=1e-3`` (1e-4 is
@@ -32,9 +29,7 @@ def book_config(**changes) -> DQNConfig:
                      hidden=(64, 64), target_update_period=250, exploring_starts=True, shaping=1.0,
                      potential="chart", train_episode_steps=100, epsilon_fraction=0.3,
                      total_steps=40_000, eval_every=1_000)
-    target = changes.pop("target", None)
-    config = dataclasses.replace(base, **changes)
-    return config if target is None else config.with_target(target)
+    return dataclasses.replace(base, **changes)
 
 
 #: What :func:`large_port_config` changes in :func:`book_config` (read-only).

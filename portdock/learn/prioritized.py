@@ -1,9 +1,11 @@
-"""Proportional prioritized replay (the paper's eqs. 5-6): :class:`PrioritizedReplayBuffer`.
+"""Proportional prioritized replay (the paper's eqs. (5)-(6)): :class:`PrioritizedReplayBuffer`.
 
 A :class:`portdock.learn.replay.ReplayBuffer` (the same member axis, the same
 :class:`~portdock.learn.replay.ReplaySample`) whose draws follow a
 :class:`portdock.learn.sumtree.SumTree` of ``p_i^alpha`` per member: eq. (6) sets the
-priority, eq. (5) the probability of a draw, Algorithm 1's line 9 the importance weights.
+priority (:func:`priority`), eq. (5) the probability of a draw
+(:func:`sampling_probability`), Algorithm 1's line 9 the importance weights
+(:func:`importance_weights`).
 
 Introduced in chapter 5, *Prioritized replay*.
 """
@@ -15,10 +17,31 @@ import numpy as np
 from .replay import ReplayBuffer, ReplaySample
 from .sumtree import SumTree
 
-__all__ = ["PrioritizedReplayBuffer"]
+__all__ = ["PrioritizedReplayBuffer", "priority", "sampling_probability", "importance_weights"]
 
 # ufunc reductions: x.min(), x.max() without their Python wrappers (hot paths)
 _min, _max = np.minimum.reduce, np.maximum.reduce
+
+
+def priority(td_errors, eps: float) -> np.ndarray:
+    """Eq. (6): the priority ``p_i = |δ_i| + ε`` of transitions with TD errors ``δ_i``."""
+    return np.abs(td_errors) + eps  # eq. (6)
+
+
+def sampling_probability(p_alpha, total) -> np.ndarray:
+    """Eq. (5): ``P(i) = p_i^α / Σ_k p_k^α``, from the ``p_i^α`` drawn and their sum ``total``."""
+    return p_alpha / total  # eq. (5)
+
+
+def importance_weights(probs, size: int, beta: float) -> np.ndarray:
+    """The importance weights ``w_i = (N P(i))^-β / max_j w_j`` of a batch (Algorithm 1, line 9).
+
+    ``probs`` are the draws' ``P(i)`` of eq. (5), ``(..., B)``; ``size`` is ``N``, the number
+    of stored transitions. Normalised by the batch's (last axis') largest weight, so the
+    largest is 1 and the weights only ever scale an update down.
+    """
+    weights = (size * probs) ** -beta  # w_i = (N P(i))^-β
+    return weights / weights.max(axis=-1, keepdims=True)  # normalised by the batch maximum
 
 
 class PrioritizedReplayBuffer(ReplayBuffer):
@@ -77,15 +100,14 @@ class PrioritizedReplayBuffer(ReplayBuffer):
         u = self.rng.random(batch_size)[None] if self.single else np.stack([g.random(batch_size) for g in self.rngs])
         values = np.minimum((np.arange(batch_size) + u) * segment, total)  # in [0, total]
         indices = self.tree.find_unchecked(values)
-        probs = self.tree.leaf_values(indices) / total  # P(i), eq. (5)
-        weights = (self._size * probs) ** -beta  # w_i = (N P(i))^-beta
-        weights /= weights.max(axis=1, keepdims=True)  # normalised by each member's batch maximum (line 9)
+        probs = sampling_probability(self.tree.leaf_values(indices), total)  # eq. (5), (M, B)
+        weights = importance_weights(probs, self._size, beta)  # line 9, per member's batch
         return self._gather(indices, weights.astype(np.float32))
 
     def update_priorities(self, indices, td_errors) -> None:
-        """Set ``p_i = |delta_i| + eps`` (eq. 6) for each member's sampled ``indices`` (line 11)."""
+        """Set ``p_i = |delta_i| + eps`` (eq. (6), :func:`priority`) for each member's sampled ``indices`` (line 11)."""
         indices = np.asarray(indices, dtype=np.int64)
-        priorities = np.abs(np.asarray(td_errors, dtype=np.float64)) + self.eps  # (6)
+        priorities = priority(np.asarray(td_errors, dtype=np.float64), self.eps)  # eq. (6)
         if self.single:
             indices, priorities = indices.reshape(1, -1), priorities.reshape(1, -1)
             if indices.shape != priorities.shape:

@@ -1,10 +1,11 @@
 """Tabular Q-learning as a learner of the shared training loop (:mod:`portdock.learn.loop`).
 
 :class:`QLearner` holds the table, its batch of ``n_envs`` episodes and its generator, and
-has the methods :func:`portdock.learn.loop.run` drives, the same as :class:`portdock.learn.dqn.DQN`:
+is a :class:`portdock.learn.learner.Learner`, the same as :class:`portdock.learn.dqn.DQN`:
 :meth:`collect` steps every episode once with ε-greedy actions, :meth:`learn` applies eq. (1)
-to that batch (:func:`portdock.learn.qlearning.td_update`), :meth:`evaluate` scores the greedy
-policy exactly into the shared history, and :meth:`save` / :meth:`load` checkpoint it so
+to that batch (:func:`portdock.learn.qlearning.td_update`), the base's ``run`` and
+``evaluate`` train it in the shared loop and score the greedy policy exactly into the
+shared history, and :meth:`save` / :meth:`load` checkpoint it so
 that a run continues exactly. It is one learner (``members == 1``); the book runs seeds
 one after another, since a table update is a handful of numpy calls.
 
@@ -16,26 +17,25 @@ from __future__ import annotations
 import json
 
 import numpy as np
-import torch
 
 from ..exact.evaluation import Scorer
 from ..validate import as_model
 from ..world.vector import BatchedPortEnv
 from . import checkpoint as ckpt
 from . import loop
-from .dqn import DQN
+from .learner import Learner
 from .qlearning import QLearningConfig, epsilon_greedy, td_update
 from .starts import training_starts
 
-__all__ = ["QLearner", "QLEARNER_CHECKPOINT_KEYS"]
+__all__ = ["QLearner", "QLEARNER_CHECKPOINT_KEYS", "train_q_learning"]
 
 #: The entries of a :meth:`QLearner.save` checkpoint.
 QLEARNER_CHECKPOINT_KEYS = ("config", "seed", "counters", "seconds", "q", "rng", "envs", "states", "loss",
                             "histories")
 
 
-class QLearner:
-    """One tabular Q-learner on ``config.n_envs`` copies of ``env`` (see :func:`portdock.learn.qlearning.train_q_learning`).
+class QLearner(Learner):
+    """One tabular Q-learner on ``config.n_envs`` copies of ``env`` (see :func:`train_q_learning`).
 
     Args:
         env: a :class:`portdock.PortDockingEnv` (wrapped or not) or its ``PortModel``.
@@ -97,13 +97,6 @@ class QLearner:
         """``(1, S, 4)``: the table, as the one learner's action values."""
         return self.q[None]
 
-    def greedy_policies(self) -> np.ndarray:
-        """``(1, S)``: the greedy action of the table in every state (ties: the lowest)."""
-        return self.q.argmax(axis=-1)[None]
-
-    # the same scoring as DQN's: the scorer's ``many`` if it has one, else one call per policy
-    score_policies = DQN.score_policies
-
     def learning_rates(self) -> list[float]:
         """``[α]`` at the current step."""
         return [float(self.alpha(self.step))]
@@ -114,13 +107,11 @@ class QLearner:
         self._loss_sum, self._loss_count = 0.0, 0
         return [float(mean)]
 
-    # the shared loop's functions, as methods: ``evaluate(sps)`` and ``run(until, progress, ...)``
-    evaluate = loop.evaluate
-    run = loop.run
-
     # -- checkpoints -------------------------------------------------------------------
     def state_dict(self) -> dict:
         """Everything :meth:`load` needs to continue training exactly (tensors, numbers, text)."""
+        import torch  # only to checkpoint: training the table needs no torch
+
         return {"kind": "portdock.learn.qlearning", "config": self.config.to_json(), "seed": self.seed,
                 "task": ckpt.task_fingerprint(self.model), "counters": torch.tensor([self.step, self.updates]),
                 "seconds": self.seconds, "q": torch.from_numpy(self.q.copy()),
@@ -147,3 +138,35 @@ class QLearner:
         self._loss_sum, self._loss_count = float(state["loss"][0]), int(state["loss"][1])
         self.histories = json.loads(state["histories"])
         return self
+
+
+def train_q_learning(env, config: QLearningConfig = QLearningConfig(), seed: int = 0,
+                     progress: bool = True, *, scorer=None, **run_kwargs):
+    """Tabular Q-learning, eq. (1), on ``config.n_envs`` copies of ``env``.
+
+    Args:
+        env: a :class:`portdock.PortDockingEnv` (wrapped or not) or its ``PortModel``.
+        config: the hyperparameters, :class:`QLearningConfig`.
+        seed: seeds ``np.random.default_rng(seed)``, which draws the agent's actions and
+            exploring starts and the seeds of the batched envs. The same seed gives the
+            same history (all but the wall-clock entries ``charts/SPS`` and ``eval/seconds``).
+        progress: show a ``tqdm.auto`` progress bar.
+        scorer: a :class:`portdock.exact.evaluation.Scorer` of ``env`` to reuse across runs
+            (building one runs value iteration); ``None`` builds it.
+        run_kwargs: passed to :func:`portdock.learn.loop.run` (``callback``,
+            ``checkpoint_path``, ``checkpoint_every``, ``stop``).
+
+    Returns:
+        ``(Q, history)``: the table ``(S, 4)`` (states ``row * W + col``) and the history
+        of :data:`portdock.learn.loop.HISTORY_KEYS`, the format DQN's histories have.
+        Per finished episode: ``charts/episodic_return`` (from wherever the episode
+        started) and ``charts/episode_step`` (the global env step at which the batch step
+        that ended it finished). Per evaluation (every ``eval_every`` env steps and at the
+        end): ``eval/step``, ``eval/score`` and ``eval/success`` (one entry per start, from
+        the Scorer on the greedy policy), ``eval/near_optimal``, ``eval/q_start`` (the
+        table's value of each start), ``charts/epsilon``, ``charts/learning_rate`` (α),
+        ``losses/td_loss`` and the wall-clock ``eval/seconds`` and ``charts/SPS``.
+    """
+    agent = QLearner(env, config, seed=seed, scorer=scorer)
+    agent.run(progress=progress, stop_when_near_optimal=config.stop_when_near_optimal, **run_kwargs)
+    return agent.q, agent.histories[0]

@@ -2,7 +2,7 @@
 
     Q(s, a) <- Q(s, a) + alpha [r + gamma max_a' Q(s', a') - Q(s, a)]
 
-:func:`train_q_learning` runs ``n_envs`` episodes side by side in a
+:func:`portdock.learn.qlearner.train_q_learning` runs ``n_envs`` episodes side by side in a
 :class:`portdock.BatchedPortEnv`; one iteration is an epsilon-greedy action for every
 env, one batched env step and one batched update of the table, each a handful of numpy
 calls on arrays of ``n_envs``. The learner (:class:`portdock.learn.qlearner.QLearner`)
@@ -41,6 +41,7 @@ Introduced in chapter 2, *Tabular Q-learning*.
 
 from __future__ import annotations
 
+import dataclasses
 import json
 from dataclasses import dataclass
 
@@ -49,10 +50,9 @@ import numpy as np
 from ..exact.evaluation import CONSECUTIVE, first_near_optimal
 from ..validate import check_fields
 from ..world.env import DEFAULT_MAX_EPISODE_STEPS
-from .config import DQNConfig
-from .schedules import ConstantSchedule, LinearSchedule, epsilon_checks
+from .schedules import ConstantSchedule, LinearSchedule, epsilon_checks, epsilon_schedule
 
-__all__ = ["QLearningConfig", "train_q_learning", "td_update", "epsilon_greedy", "steps_to_near_optimal"]
+__all__ = ["QLearningConfig", "td_update", "epsilon_greedy", "steps_to_near_optimal"]
 
 _INTEGERS = {"n_envs": 1, "total_steps": 1, "eval_every": 1, "max_episode_steps": 1}
 _NUMBERS = ("alpha", "alpha_end", "alpha_fraction", "gamma", "epsilon_start", "epsilon_end", "epsilon_fraction",
@@ -61,7 +61,7 @@ _NUMBERS = ("alpha", "alpha_end", "alpha_fraction", "gamma", "epsilon_start", "e
 
 @dataclass(frozen=True)
 class QLearningConfig:
-    """Hyperparameters of :func:`train_q_learning`; vary with ``dataclasses.replace``.
+    """Hyperparameters of :func:`portdock.learn.qlearner.train_q_learning`; vary with ``dataclasses.replace``.
 
     Checked when made (one line naming the field), with the conventions of
     :class:`portdock.learn.config.DQNConfig`: ε is named (``epsilon``) and shaped by
@@ -144,9 +144,14 @@ class QLearningConfig:
             return ConstantSchedule(self.alpha)
         return LinearSchedule(self.alpha, self.alpha_end, self.alpha_fraction * self.total_steps)
 
-    # the same ε schedule and JSON form as DQNConfig's: one convention for both learners
-    epsilon_schedule = DQNConfig.epsilon_schedule
-    to_json = DQNConfig.to_json
+    def epsilon_schedule(self):
+        """The ε schedule over global env steps (:func:`portdock.learn.schedules.epsilon_schedule`, as DQN's)."""
+        return epsilon_schedule(self.epsilon, self.epsilon_start, self.epsilon_end, self.epsilon_fraction,
+                                self.total_steps)
+
+    def to_json(self) -> str:
+        """The config as JSON (checkpoints store it)."""
+        return json.dumps(dataclasses.asdict(self))
 
     @classmethod
     def from_json(cls, text: str) -> "QLearningConfig":
@@ -187,40 +192,6 @@ def epsilon_greedy(q, states, epsilon: float, rng) -> np.ndarray:
     best = q_s == q_s.max(axis=1, keepdims=True)
     greedy = np.where(best, u[:, 2:], -1.0).argmax(axis=1)
     return np.where(u[:, 0] < epsilon, (u[:, 1] * 4).astype(np.int64), greedy)
-
-
-def train_q_learning(env, config: QLearningConfig = QLearningConfig(), seed: int = 0,
-                     progress: bool = True, *, scorer=None, **run_kwargs):
-    """Tabular Q-learning, eq. (1), on ``config.n_envs`` copies of ``env``.
-
-    Args:
-        env: a :class:`portdock.PortDockingEnv` (wrapped or not) or its ``PortModel``.
-        config: the hyperparameters, :class:`QLearningConfig`.
-        seed: seeds ``np.random.default_rng(seed)``, which draws the agent's actions and
-            exploring starts and the seeds of the batched envs. The same seed gives the
-            same history (all but the wall-clock entries ``charts/SPS`` and ``eval/seconds``).
-        progress: show a ``tqdm.auto`` progress bar.
-        scorer: a :class:`portdock.exact.evaluation.Scorer` of ``env`` to reuse across runs
-            (building one runs value iteration); ``None`` builds it.
-        run_kwargs: passed to :func:`portdock.learn.loop.run` (``callback``,
-            ``checkpoint_path``, ``checkpoint_every``, ``stop``).
-
-    Returns:
-        ``(Q, history)``: the table ``(S, 4)`` (states ``row * W + col``) and the history
-        of :data:`portdock.learn.loop.HISTORY_KEYS`, the format DQN's histories have.
-        Per finished episode: ``charts/episodic_return`` (from wherever the episode
-        started) and ``charts/episode_step`` (the global env step at which the batch step
-        that ended it finished). Per evaluation (every ``eval_every`` env steps and at the
-        end): ``eval/step``, ``eval/score`` and ``eval/success`` (one entry per start, from
-        the Scorer on the greedy policy), ``eval/near_optimal``, ``eval/q_start`` (the
-        table's value of each start), ``charts/epsilon``, ``charts/learning_rate`` (α),
-        ``losses/td_loss`` and the wall-clock ``eval/seconds`` and ``charts/SPS``.
-    """
-    from .qlearner import QLearner
-
-    agent = QLearner(env, config, seed=seed, scorer=scorer)
-    agent.run(progress=progress, stop_when_near_optimal=config.stop_when_near_optimal, **run_kwargs)
-    return agent.q, agent.histories[0]
 
 
 def steps_to_near_optimal(history, consecutive: int = CONSECUTIVE) -> int | None:

@@ -22,8 +22,8 @@ import math
 import numpy as np
 from scipy.special import lambertw
 
-__all__ = ["ConstantSchedule", "LinearSchedule", "ExponentialSchedule", "PaperEpsilon", "EPSILONS",
-           "epsilon_schedule", "epsilon_checks"]
+__all__ = ["ConstantSchedule", "LinearSchedule", "ExponentialSchedule", "PaperEpsilon", "dynamic_epsilon",
+           "EPSILONS", "epsilon_schedule", "epsilon_checks"]
 
 #: The ε schedules a learner's config can name (its ``epsilon`` field).
 EPSILONS = ("linear", "exponential", "paper")
@@ -102,6 +102,17 @@ class ExponentialSchedule:
         return f"ExponentialSchedule(start={self.start:g}, end={self.end:g}, decay={self.decay:g})"
 
 
+def dynamic_epsilon(t, delta: float, v: float):
+    """Eq. (7), the paper's dynamic ε: ``(t + δ)^3 / v * exp(-sqrt(t + δ))`` (unclipped; it may exceed 1).
+
+    ``t`` is the training time (a number or an array of them, ``t + δ >= 0``), ``δ`` the
+    design offset and ``v`` the environment's scale. :class:`PaperEpsilon` calls it with
+    ``t = scale * step`` and clips the result to a probability.
+    """
+    x = t + delta
+    return x**3 / v * np.exp(-np.sqrt(x))  # eq. (7)
+
+
 class PaperEpsilon:
     """The paper's dynamic epsilon, eq. (7), clipped to ``[eps_min, eps_max]``.
 
@@ -114,7 +125,7 @@ class PaperEpsilon:
         eps(step) = clip(raw(step), eps_min, eps_max).
 
     With ``scale = 1`` (the default) ``t`` is the step itself and :meth:`raw` is eq. (7)
-    verbatim. Two facts about the formula decide how to use it. Write ``x = t + delta``:
+    verbatim (:func:`dynamic_epsilon`). Two facts about the formula decide how to use it. Write ``x = t + delta``:
 
     - ``x**3 exp(-sqrt x)`` peaks at ``x = 36`` (:attr:`peak`): its log derivative is
       ``3/x - 1/(2 sqrt x)``, zero at ``sqrt x = 6``. So eps *rises* during training
@@ -153,10 +164,9 @@ class PaperEpsilon:
         return (self.PEAK - self.delta) / self.scale
 
     def raw(self, step):
-        """Eq. (7) at ``t = scale * step``, unclipped (it may exceed 1)."""
+        """Eq. (7) at ``t = scale * step`` (:func:`dynamic_epsilon`), unclipped (it may exceed 1)."""
         t = _steps(step)
-        x = self.scale * t + self.delta
-        return _out(x**3 / self.v * np.exp(-np.sqrt(x)), t)
+        return _out(dynamic_epsilon(self.scale * t, self.delta, self.v), t)
 
     def __call__(self, step):
         """``clip(raw(step), eps_min, eps_max)``: the exploration rate at ``step``."""
