@@ -238,7 +238,7 @@ def _parser() -> argparse.ArgumentParser:
     p.add_argument("--potential", choices=["chart_q", "chart", "distance", "none"], default=None,
                    help="the help from the chart (default the preset's)")
     p.add_argument("--epsilon", choices=["linear", "exponential", "paper"], default=None,
-                   help="the ε schedule of every arm (default each arm's own: eq. 7 for the improved learner)")
+                   help="the ε schedule of every arm (default each arm's own: eq. (7) for the improved learner)")
     p.add_argument("--quick", action="store_true", help="3 seeds per arm and one population of 4 members")
     p.add_argument("--out", type=Path, default=None, help=f"results file (default {DEFAULT_OUT})")
     p.add_argument("--checkpoint-every", type=int, default=25_000, help="env steps between checkpoints of a unit")

@@ -1,4 +1,4 @@
-"""portdock.learn.dqn: DQN's targets (eqs. 2-4), stacked learners, seeding, advice; q_table."""
+"""portdock.learn.dqn: DQN's targets (eqs. (2)-(4)), stacked learners, seeding, advice; q_table."""
 
 import dataclasses
 
@@ -77,7 +77,7 @@ def test_double_dqn_target_differs_from_dqn_target_as_eq4_says():
     agent_dqn.target.load_state_dict(agent.target.state_dict())
     y_dqn = agent_dqn.td_targets(r, s2, done)
     np.testing.assert_allclose(y_dqn, [[0.25 + 0.95 * 5.0, -1.0]], rtol=1e-6)
-    # no target network (eq. 2): bootstrap from the online net's own max, 3
+    # no target network (eq. (2)): bootstrap from the online net's own max, 3
     agent_nt = DQN(env, dataclasses.replace(TINY, target="none"), seeds=[0])
     agent_nt.online.load_state_dict(agent.online.state_dict())
     np.testing.assert_allclose(agent_nt.td_targets(r, s2, done), [[0.25 + 0.95 * 3.0, -1.0]], rtol=1e-6)

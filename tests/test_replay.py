@@ -13,7 +13,7 @@ import numpy as np
 import pytest
 from scipy.stats import chisquare
 
-from portdock.learn.prioritized import PrioritizedReplayBuffer
+from portdock.learn.prioritized import PrioritizedReplayBuffer, importance_weights, priority, sampling_probability
 from portdock.learn.replay import ReplayBuffer, ReplaySample
 from portdock.learn.sumtree import SumTree
 
@@ -157,6 +157,20 @@ def test_importance_weights_by_hand(beta, weights):
         assert s.indices[3] in (2, 3)
         np.testing.assert_allclose(s.weights, weights, rtol=1e-6)
         assert s.weights.max() == 1.0 and s.weights.dtype == np.float32
+
+
+def test_eq6_priority_eq5_probability_and_the_weights_by_hand():
+    """The pure functions of eqs. (5)-(6) and line 9, on numbers worked out by hand."""
+    np.testing.assert_array_equal(priority(np.array([-2.0, 0.0, 0.5]), 0.25), [2.25, 0.25, 0.75])  # |δ| + ε
+    p_alpha = np.array([4.0, 2.0, 1.0, 1.0])  # p^α with α = 1
+    np.testing.assert_array_equal(sampling_probability(p_alpha, p_alpha.sum()), [0.5, 0.25, 0.125, 0.125])
+    # N = 4: N P = [2, 1, 1/2, 1/2]; β = 1: (N P)^-1 = [1/2, 1, 2, 2], over the max 2
+    np.testing.assert_allclose(importance_weights(np.array([0.5, 0.25, 0.125, 0.125]), 4, 1.0),
+                               [0.25, 0.5, 1.0, 1.0], rtol=1e-15)
+    # one row per member, each normalised by its own maximum; β = 0 weighs every draw 1
+    w = importance_weights(np.array([[0.5, 0.25], [0.1, 0.4]]), 2, 0.5)
+    np.testing.assert_allclose(w, [[2 ** -0.5, 1.0], [1.0, 0.5]], rtol=1e-15)
+    assert importance_weights(np.array([0.3, 0.7]), 5, 0.0).tolist() == [1.0, 1.0]
 
 
 def test_weights_formula_in_a_partly_filled_buffer():

@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 from scipy.optimize import brentq
 
-from portdock.learn.schedules import ConstantSchedule, ExponentialSchedule, LinearSchedule, PaperEpsilon
+from portdock.learn.schedules import ConstantSchedule, ExponentialSchedule, LinearSchedule, PaperEpsilon, dynamic_epsilon
 
 
 # -- the simple schedules ------------------------------------------------------------
@@ -77,6 +77,18 @@ def test_eq7_at_known_points():
     assert PaperEpsilon(delta=1, v=1).raw(0) == pytest.approx(math.exp(-1))
     assert PaperEpsilon(delta=0, v=2).raw(4) == pytest.approx(64 / 2 * math.exp(-2))
     assert PaperEpsilon(delta=0, v=1).raw(0) == 0.0
+
+
+def test_eq7_function_at_known_points_and_the_schedule_calls_it():
+    # eq. (7): (t + δ)^3 / v * exp(-sqrt(t + δ))
+    assert dynamic_epsilon(36.0, 0.0, 1.0) == pytest.approx(36**3 * math.exp(-6), rel=1e-15)
+    assert dynamic_epsilon(3.0, 1.0, 8.0) == pytest.approx(64 / 8 * math.exp(-2), rel=1e-15)
+    assert dynamic_epsilon(0.0, 0.0, 5.0) == 0.0
+    np.testing.assert_allclose(dynamic_epsilon(np.array([0.0, 8.0]), 1.0, 1.0), [math.exp(-1), 729 * math.exp(-3)],
+                               rtol=1e-15)
+    eps = PaperEpsilon.fitted(1_000, eps_min=0.05)
+    steps = np.array([0.0, 10.0, 500.0, 999.0])
+    assert np.array_equal(eps.raw(steps), dynamic_epsilon(eps.scale * steps, eps.delta, eps.v))
 
 
 def test_eq7_peaks_at_36():

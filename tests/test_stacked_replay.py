@@ -3,7 +3,7 @@
 The single buffers of :mod:`portdock.learn.replay` are tested against the math in
 ``test_replay.py``; here every member of a stack is driven side by side with a single
 buffer given the same transitions, TD errors and generator seed, and must agree with it
-exactly, whatever the other members hold. The known answers (eq. 5 frequencies, the
+exactly, whatever the other members hold. The known answers (eq. (5) frequencies, the
 weights formula) are checked on the stack directly too.
 """
 

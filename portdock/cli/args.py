@@ -160,7 +160,7 @@ def _add_learner_args(sp) -> None:
                          "score, at most 60 000 + 100 per water cell)")
     sp.add_argument("--learner", choices=["improved", "dqn", "ddqn", "ddqn_per"], default=None,
                     help="the learner, with portdock.learn.improved's settings: 'improved' (the paper's: Double DQN "
-                         "+ PER + the dynamic epsilon of eq. 7 + PBT of 10 members), 'dqn', 'ddqn', 'ddqn_per'; "
+                         "+ PER + the dynamic epsilon of eq. (7) + PBT of 10 members), 'dqn', 'ddqn', 'ddqn_per'; "
                          "default: Double DQN + PER with --preset's settings")
     sp.add_argument("--preset", choices=["auto", "small", "large"], default=None,
                     help="learner settings: 'small' = book_config (the training harbour), 'large' = "

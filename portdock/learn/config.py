@@ -80,7 +80,7 @@ class DQNConfig:
     """ε of eq. (6), ``p = |δ| + ε``, so no transition has zero priority"""
     # -- exploration -------------------------------------------------------------------
     epsilon: str = "linear"
-    """ε schedule over env steps: "linear", "exponential" or "paper" (eq. 7)"""
+    """ε schedule over env steps: "linear", "exponential" or "paper" (eq. (7))"""
     epsilon_end: float = 0.05
     """final exploration rate of the linear and paper schedules; the exponential schedule
     passes it at the end of ``epsilon_fraction`` and keeps decaying towards 0 (chapter 6)"""

@@ -14,7 +14,7 @@ with it. Acting and learning compute in numpy on the networks' own memory
   maximal priority (line 5, :meth:`DQN.collect`);
 - every iteration, sample a minibatch ``j ~ P(j)`` (line 8), weight it by
   ``w_j = (N P(j))^-β / max w`` (line 9), compute the TD error with the target of
-  :attr:`DQNConfig.target` (line 10, eqs. 2-4), update the priorities with ``|δ|``
+  :attr:`DQNConfig.target` (line 10, eqs. (2)-(4)), update the priorities with ``|δ|``
   (line 11) and take a gradient step on the weighted Huber loss (lines 12-14), all in
   :meth:`DQN.update`; copy the weights into the target network every
   ``target_update_period`` updates (line 15).
@@ -229,7 +229,7 @@ class DQN(Learner):
         B, delta = cfg.batch_size, cfg.huber_delta
         s = self.replay.sample(B, self.beta())  # lines 8-9: (M, B) arrays, row m from learner m's memory
         # one forward pass of the online net through the sampled states, and through their
-        # successors too where the target needs the online net there (eq. 4, or eq. 2)
+        # successors too where the target needs the online net there (eq. (4), or eq. (2))
         online_next = cfg.target != "dqn"
         outputs = self.net.forward(np.concatenate([s.obs, s.next_obs], axis=1) if online_next else s.obs)
         q_all = outputs[-1]

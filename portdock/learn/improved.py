@@ -6,7 +6,7 @@ paper's Section III does, and names the arms the paper compares it with:
 =============  ======================================================================
 ``dqn``        DQN: the target of eq. (3), uniform replay, linear ε
 ``ddqn``       Double DQN: the target of eq. (4), uniform replay, linear ε
-``ddqn_per``   Double DQN + prioritized replay (eqs. 5-6, α = β = 0.5), linear ε
+``ddqn_per``   Double DQN + prioritized replay (eqs. (5)-(6), α = β = 0.5), linear ε
 ``improved``   Double DQN + PER + the dynamic ε of eq. (7) + Population Based Training
                of the learning rate (10 members, Eval = mean of the last 10 episode
                returns, truncation 20 %, perturbation × U[0.8, 1.2]): the paper's learner

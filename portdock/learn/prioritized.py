@@ -45,7 +45,7 @@ def importance_weights(probs, size: int, beta: float) -> np.ndarray:
 
 
 class PrioritizedReplayBuffer(ReplayBuffer):
-    """Proportional prioritized replay (Schaul et al., 2016; the paper's eqs. 5-6).
+    """Proportional prioritized replay (Schaul et al., 2016; the paper's eqs. (5)-(6)).
 
     A :class:`SumTree` per member holds ``p_i^alpha`` for every stored transition. New
     transitions get the largest priority their member has seen so far (Algorithm 1,

@@ -90,7 +90,7 @@ class QLearningConfig:
     -0.1 / (1 - 0.9) = -1, score 0.06 and -1.48, success 0). Every gamma <= 0.965 does
     the same; 0.97 docks, and the optimum for 0.99 scores 0.998 and 0.996"""
     epsilon: str = "linear"
-    """the ε schedule over global env steps: "linear", "exponential" or "paper" (eq. 7), as
+    """the ε schedule over global env steps: "linear", "exponential" or "paper" (eq. (7)), as
     in :class:`portdock.learn.config.DQNConfig` (:func:`portdock.learn.schedules.epsilon_schedule`)"""
     epsilon_start: float = 1.0
     """the exploration rate at step 0"""

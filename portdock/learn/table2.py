@@ -37,7 +37,7 @@ TABLE_II = (
              "PBT draws each member's initial rate log-uniformly from [1e-4, 1e-3], Table II's value the "
              "lowest; a first tuning population drawn from [3e-4, 3e-3] ended at its low end (chapter 8 plots "
              "where the experiment's populations went)"),
-    TableRow("initial exploration", "1", "1", True, "ε starts at 1 (eq. 7 fitted so that ε(0) = 1)"),
+    TableRow("initial exploration", "1", "1", True, "ε starts at 1 (eq. (7) fitted so that ε(0) = 1)"),
     TableRow("iterations in model update", "10^4", "1 250", False,
              "read as updates between PBT rounds; with 2 updates per step of the 16 episodes, 10^4 would "
              "give 3 rounds in the marina's budget of 314 000 env steps, 1 250 gives 31 (one every 10 000 "
