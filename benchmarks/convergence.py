@@ -3,7 +3,7 @@
 Everything runs on the bundled marina (``portdock.world.ports.bundled()``, 2 539 water cells)
 under medium wind. The learners:
 
-- ``q``: tabular Q-learning (:func:`portdock.learn.qlearning.train_q_learning`), 128 episodes
+- ``q``: tabular Q-learning (:func:`portdock.learn.qlearner.train_q_learning`), 128 episodes
   side by side, ``alpha`` from 0.5 to 0.05 over 2e6 env steps, ``epsilon = 0.1``, ``Q0 = 0``;
 - ``dqn``: DQN, ``book_config(target="dqn", prioritized=False)``;
 - ``ddqn``: Double DQN, ``book_config(prioritized=False)``;

@@ -184,7 +184,7 @@ class PBT(Learner):
             return np.array([s.score.min() for s in self.agent.score_policies(self.agent.greedy_policies())])
         n = self.pbt.eval_episodes
         out = []
-        for h in self.agent.histories:
+        for h in self.histories:
             returns = h["charts/episodic_return"][-n:]
             out.append(np.mean(returns) if returns else -np.inf)
         return np.array(out)

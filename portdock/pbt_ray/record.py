@@ -23,7 +23,7 @@ def initial_rates(pbt: PBTConfig) -> np.ndarray:
 class RayPBT(PBT):
     """A finished Ray population as a :class:`PBT` record (no learners are held).
 
-    ``lineage``, ``lr_history``, ``eval_history`` and ``agent.histories`` have the
+    ``lineage``, ``lr_history``, ``eval_history`` and ``histories`` have the
     in-process format, so :meth:`PBT.schedule_of`, :meth:`PBT.best_member` and
     :func:`portdock.learn.pbt.late_moments` apply. :meth:`to_json` / :meth:`from_json` store it.
     """
