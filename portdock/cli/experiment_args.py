@@ -89,7 +89,7 @@ def build_experiment_parser(prog: str = "python -m portdock experiment") -> argp
     p.add_argument("--potential", choices=["chart_q", "chart", "distance", "none"], default=None,
                    help="the help from the chart (default the preset's)")
     p.add_argument("--epsilon", choices=["linear", "exponential", "paper"], default=None,
-                   help="the ε schedule of every arm (default each arm's own: eq. 7 for the improved learner)")
+                   help="the ε schedule of every arm (default each arm's own: eq. (7) for the improved learner)")
     p.add_argument("--quick", action="store_true",
                    help=f"{QUICK_COUNTS['seeds']} seeds per arm and one population of {QUICK_COUNTS['members']} "
                         "members; refused together with --seeds, --populations or --members")
