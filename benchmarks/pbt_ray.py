@@ -44,6 +44,7 @@ from portdock import PortDockingEnv, world, pbt_ray
 from portdock.learn.checkpoint import atomic_write_text
 from portdock.learn.presets import book_config, large_port_config
 from portdock.learn.pbt import PBT, PBTConfig, late_moments
+from portdock.provenance import ProvenanceError, check_clean
 from portdock.provenance import provenance as portdock_provenance
 
 ROUNDS = 4  # late rounds looked at, besides the end of training (as chapter 7)
@@ -87,6 +88,10 @@ def main(argv=None) -> None:
     out = Path(args.out or ROOT / "results" / f"pbt_ray{'_marina' if marina else ''}.json")
     if steps < 1 or args.seeds < 1 or args.num_cpus < 1:
         parser.error("--steps, --seeds and --num-cpus must be positive")
+    try:  # a results file in the checkout must name committed code
+        check_clean(out)
+    except ProvenanceError as err:
+        parser.error(str(err))
     pbts = [PBTConfig(members=members, interval=interval, seed=s, ranking="exact")
             for s in range(1 if marina else args.seeds)]
     try:  # every setting refused before anything runs: population, address, Ray itself

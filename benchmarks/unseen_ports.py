@@ -35,7 +35,7 @@ from portdock import world, exact, stats
 from portdock.learn import improved
 from portdock.exact.evaluation import Scorer
 from portdock.learn.checkpoint import atomic_write_text, task_fingerprint
-from portdock.provenance import provenance
+from portdock.provenance import ProvenanceError, provenance
 
 SIZES = [(20, 28), (32, 45), (50, 70)]
 FIRST_SEED = 10_000
@@ -60,7 +60,12 @@ def main(argv=None) -> int:
     p.add_argument("--fresh", action="store_true", help="start over instead of continuing --out")
     args = p.parse_args(argv)
     torch.set_num_threads(1)
-    prov = provenance(["python benchmarks/unseen_ports.py", *(sys.argv[1:] if argv is None else argv)])
+    try:
+        prov = provenance(["python benchmarks/unseen_ports.py", *(sys.argv[1:] if argv is None else argv)],
+                          out=args.out)
+    except ProvenanceError as err:
+        print(err, file=sys.stderr)
+        return 2
     data = {"benchmark": "unseen_ports", "ports": {}, "provenance": prov}
     if args.out.exists() and not args.fresh:
         data = json.loads(args.out.read_text())

@@ -163,7 +163,7 @@ def run_experiment(spec: ExperimentSpec = ExperimentSpec(), out=DEFAULT_OUT, che
     out = Path(out)
     env = spec.env()
     record = json.loads(json.dumps(_spec_record(spec, env)))  # as the file holds it (tuples as lists)
-    prov = provenance(argv)
+    prov = provenance(argv, out=out)
     results = _resumed_or_new(out, record, prov, fresh)
     ckpt_dir = out.with_name(out.name + ".ckpt")
     if fresh and ckpt_dir.is_dir():  # checkpoints of the run being replaced

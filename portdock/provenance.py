@@ -29,7 +29,8 @@ import subprocess
 import sys
 from pathlib import Path
 
-__all__ = ["LEARNING_MODULES", "source_hash", "git_commit", "machine", "provenance", "restamp"]
+__all__ = ["LEARNING_MODULES", "ProvenanceError", "source_hash", "hashed_paths", "dirty_paths", "git_commit",
+           "check_clean", "machine", "provenance"]
 
 #: The package modules whose code the :func:`source_hash` covers.
 LEARNING_MODULES = ("learn/config", "learn/presets", "learn/shaping", "learn/starts", "learn/learner", "learn/targets",
@@ -78,19 +79,58 @@ def source_hash(modules=LEARNING_MODULES) -> str:
     return h.hexdigest()[:16]
 
 
-def git_commit() -> str | None:
-    """The checkout's commit (with ``+dirty`` if tracked files changed), or None outside git."""
-    root = _PACKAGE.parent
+class ProvenanceError(ValueError):
+    """A results file would not say truly which code made it (one line, for the command line)."""
+
+
+def hashed_paths(modules=LEARNING_MODULES) -> list[str]:
+    """The checkout-relative paths of the files :func:`source_hash` covers (``portdock/learn/dqn.py``, ...)."""
+    return [f"portdock/{name}.py" for name in modules]
+
+
+def _git(*args) -> str | None:
     try:
-        commit = subprocess.run(["git", "rev-parse", "HEAD"], cwd=root, capture_output=True, text=True,
-                                timeout=10).stdout.strip()
-        if not commit:
-            return None
-        dirty = subprocess.run(["git", "status", "--porcelain", "--untracked-files=no"], cwd=root,
-                               capture_output=True, text=True, timeout=10).stdout.strip()
-        return commit + ("+dirty" if dirty else "")
+        done = subprocess.run(["git", *args], cwd=_PACKAGE.parent, capture_output=True, text=True, timeout=10)
     except (OSError, subprocess.SubprocessError):
         return None
+    return done.stdout if done.returncode == 0 else None
+
+
+def dirty_paths() -> list[str] | None:
+    """The tracked files of the checkout with uncommitted changes (sorted), or None outside git."""
+    out = _git("status", "--porcelain", "--untracked-files=no")
+    if out is None:
+        return None
+    return sorted({line[3:].split(" -> ")[-1].strip('"') for line in out.splitlines() if line.strip()})
+
+
+def git_commit() -> str | None:
+    """The checkout's commit (with ``+dirty`` if tracked files changed: :func:`dirty_paths` names them), or None outside git."""
+    commit = (_git("rev-parse", "HEAD") or "").strip()
+    if not commit:
+        return None
+    return commit + ("+dirty" if dirty_paths() else "")
+
+
+def check_clean(out) -> None:
+    """Refuse to write the results file ``out`` into the checkout while code it depends on is uncommitted.
+
+    A results file records the commit it came from; with uncommitted changes to a module
+    of :func:`hashed_paths` that record would not name the code that made it. Files written
+    outside the checkout (a test's temporary folder, say) are not refused. Raises
+    :class:`ProvenanceError` with one line saying which files to commit.
+    """
+    root = _PACKAGE.parent.resolve()
+    try:
+        Path(out).resolve().relative_to(root)
+    except ValueError:
+        return
+    dirty = set(dirty_paths() or ()) & set(hashed_paths())
+    if dirty:
+        shown = ", ".join(sorted(dirty)[:3]) + (f" and {len(dirty) - 3} more" if len(dirty) > 3 else "")
+        raise ProvenanceError(f"{shown} {'has' if len(dirty) == 1 else 'have'} uncommitted changes that "
+                              f"{Path(out).name} would depend on; commit them first, so the file names the code "
+                              "that made it (or write it outside the checkout)")
 
 
 def _cpu_model() -> str:
@@ -103,27 +143,42 @@ def _cpu_model() -> str:
     return platform.processor() or platform.machine()
 
 
+def _blas() -> str | None:
+    """numpy's BLAS as ``name version`` (from numpy's build record), or None where numpy does not say."""
+    import numpy
+
+    try:
+        blas = numpy.show_config(mode="dicts")["Build Dependencies"]["blas"]
+    except (KeyError, TypeError, ValueError):
+        return None
+    return " ".join(str(blas.get(k, "")) for k in ("name", "version")).strip() or None
+
+
 def machine() -> dict:
-    """The machine and software a run used (no host names or paths)."""
+    """The machine and software a run used (no host names or paths): CPU model, cores, BLAS and threads."""
     import numpy
     import torch
 
+    from .threads import blas_threads
+
     return {"cpu": _cpu_model(), "cores": os.cpu_count(), "arch": platform.machine(),
             "system": platform.system(), "python": platform.python_version(), "numpy": numpy.__version__,
-            "torch": torch.__version__, "torch_threads": torch.get_num_threads()}
+            "blas": _blas(), "blas_threads": blas_threads(), "torch": torch.__version__,
+            "torch_threads": torch.get_num_threads()}
 
 
-def provenance(argv=None) -> dict:
-    """Command, commit, learning-code hash and machine, to store beside a result.
+def provenance(argv=None, out=None) -> dict:
+    """Command, commit (and which tracked files were dirty), source hash and machine, to store beside a result.
 
     ``argv`` is the command's arguments (default ``sys.argv``); the program is written as
     ``python -m portdock`` or the script's name relative to the checkout, never a path.
+    With ``out``, the results file about to be written, :func:`check_clean` first refuses
+    a file in the checkout that uncommitted hashed code would make.
     """
+    if out is not None:
+        check_clean(out)
     argv = list(sys.argv if argv is None else argv)
-    if argv and argv[0].startswith("python "):  # already written as a command
-        return {"command": " ".join([argv[0], *map(shlex.quote, argv[1:])]), "commit": git_commit(),
-                "source_hash": source_hash(), "machine": machine()}
-    if argv:
+    if argv and not argv[0].startswith("python "):  # a program path: as a command, never a path
         prog = Path(argv[0])
         try:
             prog = prog.resolve().relative_to(_PACKAGE.parent)
@@ -131,43 +186,5 @@ def provenance(argv=None) -> dict:
             prog = Path(prog.name)
         argv[0] = "python -m portdock" if prog.name in ("__main__.py", "portdock") else f"python {prog}"
     command = " ".join([argv[0], *map(shlex.quote, argv[1:])]) if argv else ""
-    return {"command": command, "commit": git_commit(), "source_hash": source_hash(), "machine": machine()}
-
-
-def restamp(path, old: str, new: str, note: str) -> None:
-    """Record in the results file ``path`` that its learning code is now hashed as ``new``.
-
-    For code that was moved or re-hashed but not changed (a test must show that it gives
-    the same results): ``provenance.source_hash`` goes from ``old`` to ``new`` and
-    ``provenance.source_hash_note`` says why (an earlier note is kept after it). Only
-    those two entries change; the rest of the file, its layout included, stays as it was.
-    The file is replaced atomically. A file whose hash is not ``old`` raises ValueError.
-    """
-    import json
-    import re
-
-    from .learn.checkpoint import atomic_write_text
-
-    path = Path(path)
-    text = path.read_text(encoding="utf-8")
-    data = json.loads(text)
-    prov = data["provenance"]
-    if prov.get("source_hash") != old:
-        raise ValueError(f"{path.name} records source hash {prov.get('source_hash')}, not {old}")
-    if "source_hash_note" in prov:
-        note = f"{note}; before that: {prov['source_hash_note']}"
-        # the old note's text as json.dumps wrote it, in either layout
-        text, n = re.subn(r'("source_hash_note":\s*)' + re.escape(json.dumps(prov["source_hash_note"])),
-                          lambda m: m.group(1) + json.dumps(note), text, count=1)
-        if n != 1:
-            raise ValueError(f"{path.name}: cannot find its source_hash_note to rewrite")
-        text, n = re.subn(r'("source_hash":\s*)"' + old + '"', lambda m: f'{m.group(1)}"{new}"', text, count=1)
-    else:
-        text, n = re.subn(r'("source_hash":\s*)"' + old + '"',
-                          lambda m: f'{m.group(1)}"{new}", "source_hash_note": {json.dumps(note)}', text, count=1)
-    if n != 1:
-        raise ValueError(f"{path.name}: cannot find its source hash to rewrite")
-    check = json.loads(text)["provenance"]
-    if check["source_hash"] != new or check["source_hash_note"] != note:
-        raise ValueError(f"{path.name}: the rewritten provenance does not read back")
-    atomic_write_text(path, text)
+    return {"command": command, "commit": git_commit(), "dirty": dirty_paths(), "source_hash": source_hash(),
+            "machine": machine()}

@@ -1,36 +1,20 @@
-"""portdock.provenance: the command without paths, the source hash of the code alone, restamp."""
+"""portdock.provenance: the command without paths, which files were dirty, the source hash of the code alone."""
 
-import json
+from pathlib import Path
 
 import pytest
 
-from portdock.provenance import provenance, restamp
+from portdock import provenance as prov
+from portdock.provenance import provenance
 
-
-@pytest.mark.parametrize("indent", [None, 1])
-def test_restamp_changes_only_the_hash_and_its_note(tmp_path, indent):
-    data = {"spec": {"seeds": 3}, "provenance": {"command": "python x", "source_hash": "a" * 16, "machine": {}},
-            "units": [1.25, 2.5]}
-    path = tmp_path / "r.json"
-    path.write_text(json.dumps(data, indent=indent))
-    restamp(path, "a" * 16, "b" * 16, "moved, not changed")
-    got = json.loads(path.read_text())
-    assert got["provenance"]["source_hash"] == "b" * 16
-    assert got["provenance"]["source_hash_note"] == "moved, not changed"
-    del got["provenance"]["source_hash_note"]
-    got["provenance"]["source_hash"] = "a" * 16
-    assert got == data  # every other entry as it was
-    restamp(path, "b" * 16, "c" * 16, "moved again")  # an earlier note is kept after the new one
-    assert json.loads(path.read_text())["provenance"]["source_hash_note"] == \
-        "moved again; before that: moved, not changed"
-    with pytest.raises(ValueError, match="records source hash c{16}, not d{16}"):
-        restamp(path, "d" * 16, "e" * 16, "wrong")
+ROOT = Path(__file__).resolve().parent.parent
 
 
 def test_provenance_names_the_command_without_paths():
     p = provenance(["python benchmarks/paper_experiment.py", "--seeds", "10"])
     assert p["command"] == "python benchmarks/paper_experiment.py --seeds 10"
-    assert set(p["machine"]) >= {"cpu", "cores", "python", "torch", "numpy"}
+    assert set(p["machine"]) >= {"cpu", "cores", "python", "torch", "numpy", "blas", "blas_threads"}
+    assert p["dirty"] is None or isinstance(p["dirty"], list)
     assert len(p["source_hash"]) == 16
 
 
@@ -42,3 +26,27 @@ def test_the_source_hash_ignores_documentation_and_sees_code():
     other = 'def f(x):\n    """Doc."""\n    return x + 2\n\nTABLE_II = ("a",)\n'
     assert _code_only(base) == _code_only(same)
     assert _code_only(base) != _code_only(other)
+
+
+def test_the_hash_covers_the_dynamics_the_planner_and_the_analysis():
+    paths = set(prov.hashed_paths())
+    for module in ("world/model", "world/wind", "world/expansion", "exact/values", "exact/paths", "exact/evaluation",
+                   "learn/dqn", "learn/targets", "stats/runs", "stats/arms", "results"):
+        assert f"portdock/{module}.py" in paths
+    assert all((ROOT / p).is_file() for p in paths)
+
+
+def test_results_in_the_checkout_are_refused_while_hashed_code_is_dirty(monkeypatch, tmp_path):
+    monkeypatch.setattr(prov, "dirty_paths", lambda: ["README.md", "portdock/learn/dqn.py"])
+    with pytest.raises(prov.ProvenanceError, match=r"portdock/learn/dqn.py has uncommitted changes .*x.json"):
+        provenance(["python x"], out=ROOT / "results" / "x.json")
+    provenance(["python x"], out=tmp_path / "x.json")  # outside the checkout: written, and says so
+    monkeypatch.setattr(prov, "dirty_paths", lambda: ["README.md", "book/03_dqn.ipynb"])
+    assert provenance(["python x"], out=ROOT / "results" / "x.json")["command"] == "python x"  # docs only
+
+
+def test_the_record_names_the_dirty_files(monkeypatch):
+    monkeypatch.setattr(prov, "dirty_paths", lambda: ["portdock/cli/args.py"])
+    monkeypatch.setattr(prov, "_git", lambda *args: "abc123\n" if args[0] == "rev-parse" else "")
+    record = provenance(["python x"])
+    assert record["commit"] == "abc123+dirty" and record["dirty"] == ["portdock/cli/args.py"]
