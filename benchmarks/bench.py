@@ -275,7 +275,7 @@ class Record:
 
     def save(self) -> Path:
         """Note the end (date, load average) and write the file atomically; return its path."""
-        from portdock.learn.checkpoint import atomic_write_text
+        from portdock.files import atomic_write_text
 
         self.data["finished"], self.data["load"]["end"] = _now(), load_averages()
         self.out.parent.mkdir(parents=True, exist_ok=True)
@@ -376,7 +376,7 @@ def page(folder=RESULTS) -> str:
 
 def write_page(folder=RESULTS, path=PAGE) -> Path:
     """Write :func:`page` of ``folder`` to ``path`` (the book's page), atomically."""
-    from portdock.learn.checkpoint import atomic_write_text
+    from portdock.files import atomic_write_text
 
     atomic_write_text(Path(path), page(folder))
     return Path(path)

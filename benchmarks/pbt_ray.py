@@ -41,7 +41,7 @@ import torch
 
 ROOT = Path(__file__).resolve().parents[1]
 from portdock import PortDockingEnv, world, pbt_ray
-from portdock.learn.checkpoint import atomic_write_text
+from portdock.files import atomic_write_text
 from portdock.learn.presets import book_config, large_port_config
 from portdock.learn.pbt import PBT, PBTConfig, late_moments
 from portdock.provenance import provenance as portdock_provenance

@@ -34,7 +34,7 @@ import torch
 from portdock import world, exact, stats
 from portdock.learn import improved
 from portdock.exact.evaluation import Scorer
-from portdock.learn.checkpoint import atomic_write_text, task_fingerprint
+from portdock.files import atomic_write_text, task_fingerprint
 from portdock.provenance import provenance
 
 SIZES = [(20, 28), (32, 45), (50, 70)]

@@ -37,7 +37,7 @@ from pathlib import Path
 import numpy as np
 
 from .learn import improved
-from .learn.checkpoint import atomic_write_text, task_fingerprint
+from .files import atomic_write_text, task_fingerprint
 from .results import (DEFAULT_OUT, FORMAT, ResultsError, format_summary, read_results_file, summarize)
 
 __all__ = ["ExperimentSpec", "run_experiment", "main", "return_curve", "units_of"]

@@ -13,7 +13,7 @@ histories into verdicts (``stats``, ``results``); their
 code is hashed without its documentation (docstrings, comments, Table II's notes), so that
 rewording a docstring does not make a result stale. The
 task itself (map, wind zones, expansion, rewards) is pinned separately by
-:func:`portdock.learn.checkpoint.task_fingerprint`, which results files also record.
+:func:`portdock.files.task_fingerprint`, which results files also record.
 
 Introduced in chapter 8, *The improved learner on the marina*.
 """
@@ -146,7 +146,7 @@ def restamp(path, old: str, new: str, note: str) -> None:
     import json
     import re
 
-    from .learn.checkpoint import atomic_write_text
+    from .files import atomic_write_text
 
     path = Path(path)
     text = path.read_text(encoding="utf-8")

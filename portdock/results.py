@@ -19,7 +19,7 @@ import numpy as np
 
 from . import stats
 from .learn import improved
-from .learn.checkpoint import task_fingerprint
+from .files import task_fingerprint
 
 __all__ = ["DEFAULT_OUT", "FORMAT", "ResultsError", "read_results_file", "load_results", "arm_histories",
            "summarize", "format_summary"]

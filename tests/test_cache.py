@@ -4,7 +4,7 @@
 import numpy as np
 import pytest
 
-from portdock import cache as cache_mod
+from portdock.learn import cache as cache_mod
 
 
 def _store(c, key="k1"):

@@ -12,6 +12,7 @@ import numpy as np
 import pytest
 import torch
 
+from portdock import files
 from portdock.learn import checkpoint
 from portdock.learn.checkpoint import CheckpointError
 
@@ -26,7 +27,7 @@ def test_stale_temporaries_are_removed_and_live_ones_kept(tmp_path):
     target = tmp_path / "agent.pt"
     live = subprocess.Popen([sys.executable, "-c", "import time; time.sleep(30)"])
     try:
-        files = {
+        made = {
             "dead": tmp_path / f".agent.pt.{_dead_pid()}.a1b2c3d4.tmp",
             "older version": tmp_path / ".agent.pt.q9w8e7r6.tmp",  # no process id in the name
             "live": tmp_path / f".agent.pt.{live.pid}.z9y8x7w6.tmp",
@@ -34,15 +35,15 @@ def test_stale_temporaries_are_removed_and_live_ones_kept(tmp_path):
             "other file": tmp_path / ".route.json.12.abcd.tmp",
             "user's": tmp_path / "agent.pt.tmp",
         }
-        for path in files.values():
+        for path in made.values():
             path.write_bytes(b"x")
-        removed = checkpoint.remove_stale_temporaries(target)
-        assert sorted(removed) == sorted([files["dead"], files["older version"]])
-        assert all(files[k].exists() for k in ("live", "mine", "other file", "user's"))
+        removed = files.remove_stale_temporaries(target)
+        assert sorted(removed) == sorted([made["dead"], made["older version"]])
+        assert all(made[k].exists() for k in ("live", "mine", "other file", "user's"))
     finally:
         live.kill()
         live.wait()
-    assert checkpoint.remove_stale_temporaries(tmp_path / "missing" / "agent.pt") == []
+    assert files.remove_stale_temporaries(tmp_path / "missing" / "agent.pt") == []
 
 
 def test_a_save_killed_half_way_leaves_the_old_file_and_its_leftover_goes_next_time(tmp_path):
@@ -52,12 +53,12 @@ def test_a_save_killed_half_way_leaves_the_old_file_and_its_leftover_goes_next_t
     # a writer that stops half-way through its temporary file, until it is killed
     child = textwrap.dedent(f"""
         import time
-        from portdock.learn import checkpoint
+        from portdock import files
         def write(f):
             f.write(b"half a checkpoint")
             f.flush()
             time.sleep(60)
-        checkpoint.atomic_write({str(target)!r}, write)
+        files.atomic_write({str(target)!r}, write)
     """)
     proc = subprocess.Popen([sys.executable, "-c", child])
     deadline = time.monotonic() + 60
@@ -100,5 +101,5 @@ def test_load_names_the_entries_a_checkpoint_lacks(tmp_path):
 
 
 def test_atomic_text_writes_leave_no_temporary(tmp_path):
-    path = checkpoint.atomic_write_text(tmp_path / "deep" / "run.json", "{}")
+    path = files.atomic_write_text(tmp_path / "deep" / "run.json", "{}")
     assert path.read_text() == "{}" and sorted(p.name for p in path.parent.iterdir()) == ["run.json"]

@@ -7,7 +7,7 @@ import pytest
 
 from portdock import world
 from portdock.learn import improved, table2
-from portdock.cache import AgentCache
+from portdock.learn.cache import AgentCache
 
 TABLE_II_NAMES = {"minibatch", "replay memory size", "discount factor", "initial learning rate",
                   "initial exploration", "iterations in model update", "parallel nodes", "α", "β"}

@@ -6,7 +6,7 @@ import pytest
 
 from portdock.learn.dqn import DQN
 from portdock.exact.evaluation import first_near_optimal
-from portdock.learn.loop import deferred_interrupt
+from portdock.learn.runs import Interrupted, signal_guard
 
 from dqn_cases import small_env, TINY
 
@@ -59,8 +59,10 @@ def test_ctrl_c_finishes_the_iteration_saves_and_raises(tmp_path, sigint_as_in_a
             os.kill(os.getpid(), signal.SIGINT)
         return False
 
-    with pytest.raises(KeyboardInterrupt, match="640 env steps"):
+    with pytest.raises(Interrupted, match="640 env steps") as info:
         agent.run(progress=False, checkpoint_path=tmp_path / "agent.pt", callback=interrupt)
+    assert info.value.agent is agent and info.value.checkpoint == tmp_path / "agent.pt"
+    assert isinstance(info.value, KeyboardInterrupt)  # what a caller that does not know it catches
     assert DQN.load(tmp_path / "agent.pt", env).step == 640  # saved where it stopped
     assert signal.getsignal(signal.SIGINT) is signal.default_int_handler  # handler restored
 
@@ -70,8 +72,8 @@ def test_an_ignored_ctrl_c_stays_ignored():
 
     before = signal.signal(signal.SIGINT, signal.SIG_IGN)
     try:
-        with deferred_interrupt() as interrupted:
+        with signal_guard() as guard:
             assert signal.getsignal(signal.SIGINT) is signal.SIG_IGN  # a background job's choice is kept
-        assert not interrupted.is_set() and signal.getsignal(signal.SIGINT) is signal.SIG_IGN
+        assert guard.signal is None and signal.getsignal(signal.SIGINT) is signal.SIG_IGN
     finally:
         signal.signal(signal.SIGINT, before)

@@ -25,7 +25,7 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
-from portdock.learn.checkpoint import atomic_write_text  # noqa: E402
+from portdock.files import atomic_write_text  # noqa: E402
 from portdock.world import coast  # noqa: E402
 
 #: the box around Xinghai Bay, degrees

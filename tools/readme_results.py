@@ -91,7 +91,7 @@ def main(argv=None) -> int:
     args = p.parse_args(argv)
     new = table()
     if args.write:
-        from portdock.learn.checkpoint import atomic_write_text
+        from portdock.files import atomic_write_text
 
         atomic_write_text(README, replace(README.read_text(encoding="utf-8"), new))
     print(new)

@@ -20,7 +20,7 @@ Table II, whether it is kept, and where not, why, with the measurement that show
 :func:`paper_task` is the paper's task on the bundled marina (medium wind, zones drawn at
 random, the rule's expansion depth, a collision penalty of -50 that keeps docking optimal
 at every wind level and direction); :func:`train` trains any arm on any task and
-:func:`train_cached` reuses a trained agent from :mod:`portdock.cache`.
+:func:`train_cached` reuses a trained agent from :mod:`portdock.learn.cache`.
 :func:`default_budget` is the budget the command line gives a port it has never seen:
 train until near-optimal on the exact score, up to a cap that grows with the water cells.
 
@@ -41,6 +41,7 @@ from .config import DQNConfig
 from .presets import book_config
 from ..exact.evaluation import first_near_optimal
 from .pbt import PBT, PBTConfig
+from .runs import Interrupted, write_record
 
 __all__ = ["LEARNERS", "PAPER_COLLISION", "paper_task", "base_config", "learner_config", "improved_pbt", "default_budget", "train", "train_cached", "Trained", "check_learner", "populations_for",
            "best_learner"]
@@ -167,11 +168,16 @@ def _stopper(stop: str):
     return should_stop
 
 
+def _seeds(seeds) -> list[int]:
+    """``seeds`` (one or several) as a list of ints."""
+    return [int(s) for s in ([seeds] if np.isscalar(seeds) else seeds)]
+
+
 def _arguments(env, learner: str, config, seeds) -> tuple:
     """``(config, seeds)`` of :func:`train`: the arm's default config for the task's port, seeds as ints."""
     check_learner(learner)
     config = learner_config(learner, env.unwrapped.port_map) if config is None else config
-    return config, [int(s) for s in ([seeds] if np.isscalar(seeds) else seeds)]
+    return config, _seeds(seeds)
 
 
 def _check_resumed(path, found, wanted, found_pbt=None, wanted_pbt=None) -> None:
@@ -180,47 +186,76 @@ def _check_resumed(path, found, wanted, found_pbt=None, wanted_pbt=None) -> None
         raise ValueError(f"the checkpoint {path} was written with other settings; remove it to start afresh")
 
 
+def _resumed(env, learner: str, seeds, config, pbt, path):
+    """The learner of the checkpoint at ``path``, refused if it contradicts the settings given (None: any)."""
+    if learner == "improved":
+        runner = PBT.load(path, env)
+        seed = runner.pbt.seed if seeds is None else seeds[0]
+        wanted = dataclasses.replace(runner.pbt if pbt is None else pbt, seed=seed)
+        _check_resumed(path, runner.config, runner.config if config is None else config, runner.pbt, wanted)
+        return runner
+    runner = DQN.load(path, env)
+    _check_resumed(path, runner.config, runner.config if config is None else config)
+    if seeds is not None and runner.seeds != seeds:
+        raise ValueError(f"the checkpoint {path} holds seeds {runner.seeds}, not {seeds}; remove it to start afresh")
+    return runner
+
+
+def _runner(env, learner: str, seeds, config, pbt, resume_from):
+    """The learner :func:`train` trains: the checkpoint at ``resume_from`` if there is one, else a new one."""
+    from pathlib import Path
+
+    check_learner(learner)
+    seeds = None if seeds is None else _seeds(seeds)
+    if learner == "improved" and seeds is not None and len(seeds) != 1:
+        raise ValueError(f"the improved learner trains one population per call: give one seed, got {seeds}")
+    if resume_from is not None and Path(resume_from).is_file():
+        return _resumed(env, learner, seeds, config, pbt, resume_from)
+    config, seeds = _arguments(env, learner, config, [0] if seeds is None else seeds)
+    if learner == "improved":
+        pbt = improved_pbt(seeds[0]) if pbt is None else dataclasses.replace(pbt, seed=seeds[0])
+        return PBT(env, config, pbt)
+    return DQN(env, config, seeds=seeds)
+
+
 def train(env, learner: str = "improved", seeds=(0,), config: DQNConfig | None = None,
           pbt: PBTConfig | None = None, until: int | None = None, stop: str = "none", progress: bool = True,
-          checkpoint_path=None, checkpoint_every: int | None = None, resume: bool = False) -> Trained:
-    """Train arm ``learner`` on ``env``; returns a :class:`Trained`.
+          checkpoint_path=None, checkpoint_every: int | None = None, resume: bool = False, record=None,
+          command=None, on_start=None) -> Trained:
+    """Train arm ``learner`` on ``env``; returns a :class:`Trained`. The one way every command trains.
 
     For ``dqn``, ``ddqn`` and ``ddqn_per`` one learner per seed, all stacked in one
     :class:`DQN`; for ``improved`` one population of ``pbt.members`` members (its
     :class:`PBTConfig` seed is the given seed; give one seed). ``config`` defaults to
     :func:`learner_config` for the task's port, ``until`` to its budget. ``stop``:
     ``"none"`` trains the whole budget, ``"best"`` stops once one learner counts as
-    near-optimal, ``"median"`` once half of them do, ``"all"`` once all do. With
-    ``checkpoint_path`` the run is saved every ``checkpoint_every`` env steps, at the end and
-    on Ctrl-C; ``resume=True`` continues it from there.
+    near-optimal, ``"median"`` once half of them do, ``"all"`` once all do.
+
+    With ``checkpoint_path`` the run is saved every ``checkpoint_every`` env steps, at the
+    end and on Ctrl-C or SIGTERM (:func:`portdock.learn.runs.signal_guard`), which then
+    raises :class:`portdock.learn.runs.Interrupted`; ``resume=True`` continues the
+    checkpoint there, if there is one, for any learner (a PBT population included): its
+    settings must be those given, and ``seeds``, ``config`` or ``pbt`` given as None are
+    the checkpoint's. ``record``: a path where the run's record
+    (:func:`portdock.learn.runs.run_record`, with ``command``, the arguments after
+    ``python -m portdock``) is written when training ends or is interrupted.
+    ``on_start(runner)`` is called once the learner is built or loaded, before it trains.
     """
-    config, seeds = _arguments(env, learner, config, seeds)
     should_stop = _stopper(stop)
     t0 = time.perf_counter()
-    if learner == "improved":
-        if len(seeds) != 1:
-            raise ValueError(f"the improved learner trains one population per call: give one seed, got {seeds}")
-        pbt = improved_pbt(seeds[0]) if pbt is None else dataclasses.replace(pbt, seed=seeds[0])
-        from pathlib import Path
-
-        if resume and checkpoint_path is not None and Path(checkpoint_path).is_file():
-            runner = PBT.load(checkpoint_path, env)
-            _check_resumed(checkpoint_path, runner.config, config, runner.pbt, pbt)
-        else:
-            runner = PBT(env, config, pbt)
-    else:
-        from pathlib import Path
-
-        if resume and checkpoint_path is not None and Path(checkpoint_path).is_file():
-            runner = DQN.load(checkpoint_path, env)
-            _check_resumed(checkpoint_path, runner.config, config)
-            if runner.seeds != seeds:
-                raise ValueError(f"the checkpoint {checkpoint_path} holds seeds {runner.seeds}, not {seeds}; "
-                                 "remove it to start afresh")
-        else:
-            runner = DQN(env, config, seeds=seeds)
-    runner.run(until=until, progress=progress, stop=lambda r: should_stop(r.histories),
-               checkpoint_path=checkpoint_path, checkpoint_every=checkpoint_every)
+    runner = _runner(env, learner, seeds, config, pbt, checkpoint_path if resume else None)
+    if on_start is not None:
+        on_start(runner)
+    budget = runner.config.total_steps if until is None else int(until)
+    try:
+        runner.run(until=until, progress=progress, stop=lambda r: should_stop(r.histories),
+                   checkpoint_path=checkpoint_path, checkpoint_every=checkpoint_every)
+    except Interrupted:
+        if record is not None:
+            write_record(record, runner, "interrupted", checkpoint_path, budget, command)
+        raise
+    if record is not None:
+        write_record(record, runner, "finished", checkpoint_path, budget, command)
     seconds = time.perf_counter() - t0
     best = best_learner(runner.histories)
     extra = {}
@@ -236,12 +271,12 @@ def train_cached(env, learner: str = "improved", seeds=(0,), config: DQNConfig |
     """:func:`train`, or the same agent from the cache if it was trained before.
 
     The key covers the task, the learner, its settings, the seeds, ``until``, ``stop``
-    and the learning code (:mod:`portdock.cache`). A cached entry is re-scored exactly
+    and the learning code (:mod:`portdock.learn.cache`). A cached entry is re-scored exactly
     before use; one that is unreadable or scores differently is retrained with a warning.
     A cache folder that cannot be written warns once and the agent is simply not stored.
     """
-    from .. import cache as cache_mod
-    from .checkpoint import task_fingerprint
+    from . import cache as cache_mod
+    from ..files import task_fingerprint
     from ..exact.evaluation import Scorer
     from ..provenance import source_hash
 

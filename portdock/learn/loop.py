@@ -7,9 +7,10 @@ and a PBT round),
 scores the greedy policies exactly every ``eval_every`` env steps and once more at the end
 of the budget (:func:`evaluate`, into the one history format of :data:`HISTORY_KEYS`),
 asks a callback after every iteration (Population Based Training hooks in here) and a
-stopping rule after every evaluation, saves checkpoints and turns a Ctrl-C into a saved
-checkpoint and a :class:`KeyboardInterrupt` between two iterations, so an interrupt loses
-no run.
+stopping rule after every evaluation, saves checkpoints and turns a Ctrl-C (or SIGTERM)
+into a saved checkpoint and a :class:`portdock.learn.runs.Interrupted` between two
+iterations (the one signal guard, :func:`portdock.learn.runs.signal_guard`), so an
+interrupt loses no run.
 
 What an agent must have is the protocol of :class:`portdock.learn.learner.Learner`; this
 module imports no learner.
@@ -19,15 +20,13 @@ Introduced in chapter 2, *Tabular Q-learning*, and used from chapter 3, *DQN*, o
 
 from __future__ import annotations
 
-import contextlib
-import signal
-import threading
 import time
 
 import numpy as np
 from tqdm.auto import tqdm
 
 from ..exact.evaluation import first_near_optimal
+from .runs import Interrupted, signal_guard
 
 __all__ = ["HISTORY_KEYS", "new_history", "evaluate", "run"]
 
@@ -95,8 +94,11 @@ def run(agent, until: int | None = None, progress: bool = True, stop_when_near_o
     counts as near-optimal keeps the policy that counted). With ``checkpoint_path`` saves a
     checkpoint every ``checkpoint_every`` steps and at the end (``saver(path)`` writes it
     where given; default the agent's ``save``). ``callback(agent)`` runs after every
-    iteration; a true return value stops training there. A Ctrl-C stops training after the iteration under way,
-    saves the checkpoint (with ``checkpoint_path``) and raises :class:`KeyboardInterrupt`.
+    iteration; a true return value stops training there. A Ctrl-C or SIGTERM
+    (:func:`portdock.learn.runs.signal_guard`) stops training after the iteration under way,
+    saves the checkpoint (with ``checkpoint_path``) and raises
+    :class:`portdock.learn.runs.Interrupted` (a :class:`KeyboardInterrupt`); one that
+    arrives in the iteration that reaches ``until`` lets the run finish.
     Returns the histories, one per learner.
     """
     cfg = agent.config
@@ -113,16 +115,15 @@ def run(agent, until: int | None = None, progress: bool = True, stop_when_near_o
     def sps() -> float:
         return (agent.step - s0) * agent.members / max(time.perf_counter() - t0, 1e-9)
 
-    with deferred_interrupt() as interrupted:
+    with signal_guard() as guard:
         while agent.step < until:
             stopped = _iterate(agent, callback)
             bar.update(cfg.n_envs)
-            if interrupted.is_set():  # Ctrl-C: finish the iteration, save, then stop
+            if guard.signal is not None and agent.step < until:  # Ctrl-C: finish the iteration, save, stop
                 bar.close()
                 if checkpoint_path is not None:
                     saver(checkpoint_path)
-                raise KeyboardInterrupt(f"training interrupted at {agent.step} env steps per learner" +
-                                        (f"; checkpoint saved to {checkpoint_path}" if checkpoint_path else ""))
+                raise Interrupted(agent, checkpoint_path)
             if stopped:
                 break
             if agent.step >= next_eval:
@@ -142,31 +143,4 @@ def run(agent, until: int | None = None, progress: bool = True, stop_when_near_o
     if checkpoint_path is not None:
         saver(checkpoint_path)
     return agent.histories
-
-
-@contextlib.contextmanager
-def deferred_interrupt():
-    """Within the block, a first Ctrl-C (SIGINT) only sets the yielded event.
-
-    :func:`run` checks it after each iteration, so an interrupt never lands halfway
-    through a step of the learners; a second Ctrl-C interrupts at once. Outside the main
-    thread, or where SIGINT has a handler of its own, nothing is changed (the event never
-    sets).
-    """
-    event = threading.Event()
-    if threading.current_thread() is not threading.main_thread() or \
-            signal.getsignal(signal.SIGINT) is not signal.default_int_handler:
-        yield event
-        return
-
-    def handler(signum, frame):
-        if event.is_set():
-            raise KeyboardInterrupt
-        event.set()
-
-    previous = signal.signal(signal.SIGINT, handler)
-    try:
-        yield event
-    finally:
-        signal.signal(signal.SIGINT, previous)
 

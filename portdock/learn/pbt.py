@@ -29,6 +29,7 @@ import numpy as np
 import torch
 
 from . import checkpoint as ckpt
+from ..files import task_fingerprint
 from .config import DQNConfig
 from .dqn import DQN
 from .learner import Learner
@@ -126,6 +127,16 @@ class PBT(Learner):
     def histories(self) -> list[dict]:
         """The members' histories (one per member, see :class:`DQN`)."""
         return self.agent.histories
+
+    @property
+    def seeds(self) -> list[int]:
+        """The members' seeds (``pbt.seed * 1000 + i``)."""
+        return self.agent.seeds
+
+    @property
+    def scorer(self):
+        """The members' exact scorer (:class:`portdock.exact.evaluation.Scorer`)."""
+        return self.agent.scorer
 
     @property
     def members(self) -> int:
@@ -266,7 +277,7 @@ class PBT(Learner):
         """Rebuild a population from :meth:`save`'s file, for the same task ``env``."""
         from .state import CHECKPOINT_KEYS
 
-        state = ckpt.load(path, kind="portdock.learn.pbt", task=ckpt.task_fingerprint(env.unwrapped.model),
+        state = ckpt.load(path, kind="portdock.learn.pbt", task=task_fingerprint(env.unwrapped.model),
                           keys=CHECKPOINT_KEYS + ("pbt", "pbt_rng", "lineage", "lr_history", "eval_history",
                                                   "pbt_last"))
         fields = json.loads(state["pbt"])

@@ -19,6 +19,7 @@ import json
 import numpy as np
 
 from ..exact.evaluation import Scorer
+from ..files import task_fingerprint
 from ..validate import as_model
 from ..world.vector import BatchedPortEnv
 from . import checkpoint as ckpt
@@ -113,7 +114,7 @@ class QLearner(Learner):
         import torch  # only to checkpoint: training the table needs no torch
 
         return {"kind": "portdock.learn.qlearning", "config": self.config.to_json(), "seed": self.seed,
-                "task": ckpt.task_fingerprint(self.model), "counters": torch.tensor([self.step, self.updates]),
+                "task": task_fingerprint(self.model), "counters": torch.tensor([self.step, self.updates]),
                 "seconds": self.seconds, "q": torch.from_numpy(self.q.copy()),
                 "rng": json.dumps(self.rng.bit_generator.state), "envs": self.envs.state_dict(),
                 "states": torch.as_tensor(self.states), "loss": [self._loss_sum, self._loss_count],
@@ -126,7 +127,7 @@ class QLearner(Learner):
     @classmethod
     def load(cls, path, env, scorer=None) -> "QLearner":
         """Rebuild a :class:`QLearner` from :meth:`save`'s file, for the same task ``env``."""
-        state = ckpt.load(path, kind="portdock.learn.qlearning", task=ckpt.task_fingerprint(as_model(env)),
+        state = ckpt.load(path, kind="portdock.learn.qlearning", task=task_fingerprint(as_model(env)),
                           keys=QLEARNER_CHECKPOINT_KEYS)
         self = cls(env, QLearningConfig.from_json(state["config"]), seed=int(state["seed"]), scorer=scorer)
         self.step, self.updates = (int(v) for v in state["counters"])

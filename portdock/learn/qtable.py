@@ -24,7 +24,7 @@ def q_table(agent, env_or_model=None, member: int | None = None) -> np.ndarray:
     ``env_or_model`` the agent must have been trained on that task (a ValueError
     otherwise). Returns ``(M, S, 4)``, one table per learner, or ``(S, 4)`` for ``member``.
     """
-    from .checkpoint import task_fingerprint
+    from ..files import task_fingerprint
 
     model = None
     if env_or_model is not None:

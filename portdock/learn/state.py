@@ -15,6 +15,7 @@ import json
 import torch
 
 from . import checkpoint as ckpt
+from ..files import task_fingerprint
 from .config import DQNConfig
 
 __all__ = ["CHECKPOINT_KEYS", "state_dict", "from_state_dict", "save", "load"]
@@ -30,7 +31,7 @@ def state_dict(agent) -> dict:
         "kind": "portdock.learn.dqn",
         "config": agent.config.to_json(),
         "seeds": torch.tensor(agent.seeds),
-        "task": ckpt.task_fingerprint(agent.env.model),
+        "task": task_fingerprint(agent.env.model),
         "counters": torch.tensor([agent.step, agent.updates]),
         "seconds": agent.seconds,
         "online": agent.online.state_dict(),
@@ -72,6 +73,6 @@ def save(agent, path):
 
 def load(cls, path, env):
     """A ``cls`` (a :class:`DQN`) rebuilt from :func:`save`'s file, for the same task ``env``."""
-    saved = ckpt.load(path, kind="portdock.learn.dqn", task=ckpt.task_fingerprint(env.unwrapped.model),
+    saved = ckpt.load(path, kind="portdock.learn.dqn", task=task_fingerprint(env.unwrapped.model),
                       keys=CHECKPOINT_KEYS)
     return from_state_dict(cls, saved, env)

@@ -44,7 +44,7 @@ from pathlib import Path
 
 import numpy as np
 
-from ..learn import checkpoint as ckpt
+from ..files import atomic_write_text, task_fingerprint
 from ..learn.config import DQNConfig
 from ..learn.pbt import PBTConfig
 from ..provenance import LEARNING_MODULES
@@ -133,7 +133,7 @@ def run(env, config: DQNConfig, pbt: PBTConfig = PBTConfig(), *, storage, name: 
     """
     check_settings(pbt, address)
     path = Path(storage).resolve() / name
-    spec = {"task": ckpt.task_fingerprint(env.unwrapped.model), "config": config.to_json(), "pbt": repr(pbt)}
+    spec = {"task": task_fingerprint(env.unwrapped.model), "config": config.to_json(), "pbt": repr(pbt)}
     if (path / "portdock_run.json").is_file() and json.loads((path / "portdock_run.json").read_text()) != spec:
         raise ValueError(f"{path} holds another population (task, config or PBT settings differ): "
                          "give another storage or name, or delete that folder")
@@ -144,7 +144,7 @@ def run(env, config: DQNConfig, pbt: PBTConfig = PBTConfig(), *, storage, name: 
         tuner = tune.Tuner.restore(str(path), trainable=cls, resume_errored=True)
     else:
         path.mkdir(parents=True, exist_ok=True)
-        ckpt.atomic_write_text(path / "portdock_run.json", json.dumps(spec))
+        atomic_write_text(path / "portdock_run.json", json.dumps(spec))
         run_config = tune.RunConfig(name=name, storage_path=str(path.parent), verbose=1 if progress else 0,
                                     failure_config=tune.FailureConfig(max_failures=max_failures),
                                     callbacks=[recorder(path / "reports.jsonl"), *callbacks],

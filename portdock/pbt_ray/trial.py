@@ -13,7 +13,7 @@ from pathlib import Path
 import numpy as np
 import torch
 
-from ..learn import checkpoint as ckpt
+from ..files import atomic_write_text
 from ..learn.dqn import DQN
 from ..learn.config import DQNConfig
 from ..learn.pbt import PBTConfig, truncation_selection
@@ -171,7 +171,7 @@ def member_class():
             self.agent.save(Path(checkpoint_dir) / "member.pt")
             meta = {"member": self.config["member"], "reported": self.reported,
                     "eval": last_eval(self.agent, self.config["eval_episodes"])}
-            ckpt.atomic_write_text(Path(checkpoint_dir) / "member.json", json.dumps(meta))
+            atomic_write_text(Path(checkpoint_dir) / "member.json", json.dumps(meta))
 
         def load_checkpoint(self, checkpoint_dir):
             meta = json.loads((Path(checkpoint_dir) / "member.json").read_text())

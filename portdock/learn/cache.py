@@ -5,7 +5,7 @@ for the convergence figures, Fig. 5 and the final routes) call
 :func:`portdock.learn.improved.train_cached`, which looks here first. An entry is keyed by
 everything that decides the result:
 
-- the task (:func:`portdock.learn.checkpoint.task_fingerprint`: map, wind zones, expansion,
+- the task (:func:`portdock.files.task_fingerprint`: map, wind zones, expansion,
   rewards),
 - the learner and its settings (:class:`portdock.learn.config.DQNConfig`, and for a population its
   :class:`portdock.learn.pbt.PBTConfig`),
@@ -37,14 +37,14 @@ from pathlib import Path
 import numpy as np
 import torch
 
-from .learn import checkpoint as ckpt
+from . import checkpoint as ckpt
 
 __all__ = ["ENV_VAR", "cache_dir", "AgentCache", "CacheError", "entry_key"]
 
 #: The environment variable that sets the cache's folder.
 ENV_VAR = "PORTDOCK_CACHE"
 
-_CHECKOUT = Path(__file__).resolve().parents[1]
+_CHECKOUT = Path(__file__).resolve().parents[2]
 
 
 class CacheError(OSError):
