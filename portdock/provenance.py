@@ -13,7 +13,7 @@ histories into verdicts (``stats``, ``results``); their
 code is hashed without its documentation (docstrings, comments, Table II's notes), so that
 rewording a docstring does not make a result stale. The
 task itself (map, wind zones, expansion, rewards) is pinned separately by
-:func:`portdock.learn.checkpoint.task_fingerprint`, which results files also record.
+:func:`portdock.files.task_fingerprint`, which results files also record.
 
 Introduced in chapter 8, *The improved learner on the marina*.
 """
