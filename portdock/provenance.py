@@ -34,6 +34,7 @@ __all__ = ["LEARNING_MODULES", "ProvenanceError", "source_hash", "hashed_paths",
 
 #: The package modules whose code the :func:`source_hash` covers.
 LEARNING_MODULES = ("learn/config", "learn/presets", "learn/shaping", "learn/starts", "learn/learner", "learn/targets",
+                    "learn/qlearning", "learn/qlearner", "learn/runs",
                     "learn/dqn", "learn/loop",
                     "learn/state", "learn/pbt", "learn/improved", "learn/schedules", "learn/networks",
                     "learn/optimizer", "learn/replay", "learn/prioritized", "learn/sumtree", "world/model", "world/wind", "world/expansion", "world/vector",
