@@ -5,6 +5,8 @@ compose figures. Coordinates: column on x, row on y, row 0 at the top, the centr
 cell ``(r, c)`` at ``(c, r)``. The y axis is inverted (as ``imshow`` draws images), so
 arrows are given in data coordinates: ``(d_col, d_row)``.
 
+- :mod:`portdock.plotting.book`: :func:`setup_chapter`, the one call each chapter makes first
+  (torch's threads, the book style, the near-optimal rule's glue);
 - :mod:`portdock.plotting.style`: column width, fonts, colours, :func:`use_book_style`,
   :func:`legend_below` (a legend under the axes, off the map);
 - :mod:`portdock.plotting.maps`: maps, layers, wind, paths, values, policies;
@@ -19,6 +21,7 @@ Introduced in chapter 1, *The port as a grid world*.
 
 from __future__ import annotations
 
+from .book import setup_chapter
 from .curves import plot_counted_share, plot_learning_curves, plot_near_optimal_share
 from .maps import plot_map, plot_paths, plot_policy, plot_values, plot_wind
 from .style import COLUMN_INCHES, LAND, LEVEL_COLOURS, MIN_FONT, SCORE_FLOOR, WATER, legend_below, use_book_style
@@ -27,4 +30,4 @@ from .tables import html_table
 
 __all__ = ["plot_map", "plot_wind", "plot_paths", "plot_values", "plot_policy", "plot_learning_curves",
            "plot_counted_share", "plot_near_optimal_share", "use_book_style", "legend_below", "COLUMN_INCHES", "SCORE_FLOOR", "html_table",
-           "sum_tree_walk", "draw_sum_tree"]
+           "sum_tree_walk", "draw_sum_tree", "setup_chapter"]
