@@ -11,6 +11,7 @@ arrows are given in data coordinates: ``(d_col, d_row)``.
   :func:`legend_below` (a legend under the axes, off the map);
 - :mod:`portdock.plotting.maps`: maps, layers, wind, paths, values, policies;
 - :mod:`portdock.plotting.curves`: learning curves and near-optimal shares;
+- :mod:`portdock.plotting.population`: a PBT population's rates, lineage and member scores;
 - :mod:`portdock.plotting.tables`: HTML result tables;
 - :mod:`portdock.plotting.sumtree`: the sum-tree search and its drawing;
 - :mod:`portdock.plotting.lab`: chapter 9's wind-and-expansion controls, precomputed data
@@ -24,10 +25,12 @@ from __future__ import annotations
 from .book import setup_chapter
 from .curves import plot_counted_share, plot_learning_curves, plot_near_optimal_share
 from .maps import plot_map, plot_paths, plot_policy, plot_values, plot_wind
+from .population import plot_late_scores, plot_member_scores, plot_rates_and_lineage
 from .style import COLUMN_INCHES, LAND, LEVEL_COLOURS, MIN_FONT, SCORE_FLOOR, WATER, legend_below, use_book_style
 from .sumtree import draw_sum_tree, sum_tree_walk
 from .tables import html_table
 
 __all__ = ["plot_map", "plot_wind", "plot_paths", "plot_values", "plot_policy", "plot_learning_curves",
            "plot_counted_share", "plot_near_optimal_share", "use_book_style", "legend_below", "COLUMN_INCHES", "SCORE_FLOOR", "html_table",
-           "sum_tree_walk", "draw_sum_tree", "setup_chapter"]
+           "sum_tree_walk", "draw_sum_tree", "setup_chapter",
+           "plot_rates_and_lineage", "plot_member_scores", "plot_late_scores"]
