@@ -96,3 +96,11 @@ def test_late_scores_place_each_arm_and_marker():
     assert list(np.asarray(ax.collections[3].get_offsets())[:, 0]) == pytest.approx([0.9, 4.9])  # y, best
     assert [t.get_text() for t in ax.get_xticklabels()] == ["g0", "g1"]
     plt.close(fig)
+
+
+def test_start_returns_turn_scores_back_into_returns():
+    hs = [{"eval/step": [0, 10], "eval/score": [[0.0, 1.0], [1.0, 0.5]]}]
+    ax = plotting.plot_start_returns(hs, g_star=[10.0, 4.0], g_rand=[-2.0, 0.0])
+    s1, s2 = [ln for ln in ax.lines if len(ln.get_xdata()) == 2 and list(ln.get_xdata()) == [0, 10]]
+    assert list(s1.get_ydata()) == [-2.0, 10.0] and list(s2.get_ydata()) == [4.0, 2.0]
+    plt.close(ax.figure)

@@ -23,7 +23,7 @@ Introduced in chapter 1, *The port as a grid world*.
 from __future__ import annotations
 
 from .book import setup_chapter
-from .curves import plot_counted_share, plot_learning_curves, plot_near_optimal_share
+from .curves import plot_counted_share, plot_learning_curves, plot_near_optimal_share, plot_start_returns
 from .maps import plot_map, plot_paths, plot_policy, plot_values, plot_wind
 from .population import plot_late_scores, plot_member_scores, plot_rates_and_lineage
 from .style import COLUMN_INCHES, LAND, LEVEL_COLOURS, MIN_FONT, SCORE_FLOOR, WATER, legend_below, use_book_style
@@ -33,4 +33,4 @@ from .tables import html_table
 __all__ = ["plot_map", "plot_wind", "plot_paths", "plot_values", "plot_policy", "plot_learning_curves",
            "plot_counted_share", "plot_near_optimal_share", "use_book_style", "legend_below", "COLUMN_INCHES", "SCORE_FLOOR", "html_table",
            "sum_tree_walk", "draw_sum_tree", "setup_chapter",
-           "plot_rates_and_lineage", "plot_member_scores", "plot_late_scores"]
+           "plot_start_returns", "plot_rates_and_lineage", "plot_member_scores", "plot_late_scores"]

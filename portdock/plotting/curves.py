@@ -10,7 +10,7 @@ import numpy as np
 
 from .style import MIN_FONT, SCORE_FLOOR, axes_or_new
 
-__all__ = ["plot_learning_curves", "plot_counted_share", "plot_near_optimal_share"]
+__all__ = ["plot_learning_curves", "plot_counted_share", "plot_near_optimal_share", "plot_start_returns"]
 
 
 def plot_learning_curves(histories, label=None, ax=None, colour=None, key="eval/score",
@@ -88,4 +88,30 @@ def _share_axis(ax, ylabel: str, label):
     ax.set_ylim(-0.05, 1.05)
     if label:
         ax.legend(fontsize=MIN_FONT)
+    return ax
+
+
+def plot_start_returns(histories, g_star, g_rand, ax=None, colours=("tab:blue", "tab:orange"),
+                       title="return per start; dotted: uniform random policy"):
+    """The exact expected return from each start over training: median and IQR over seeds.
+
+    A score ``s`` from start ``i`` is the return ``g_rand[i] + s * (g_star[i] - g_rand[i])``
+    (the score's definition, chapter 2, read backwards), so 1 is drawn at the optimum's
+    return ``g_star[i]`` (dashed) and 0 at the uniform random policy's ``g_rand[i]``
+    (dotted). Start ``i`` takes ``colours[i]``; ``title`` heads the axis. Returns the axis.
+    """
+    ax = axes_or_new(ax)
+    steps = histories[0]["eval/step"]
+    for i, colour in enumerate(colours[: len(g_star)]):
+        gap = g_star[i] - g_rand[i]
+        returns = np.array([g_rand[i] + np.asarray(h["eval/score"])[:, i] * gap for h in histories])
+        q1, med, q3 = np.percentile(returns, [25, 50, 75], axis=0)
+        ax.plot(steps, med, color=colour, label=f"greedy policy from S{i + 1}")
+        ax.fill_between(steps, q1, q3, color=colour, alpha=0.25)
+        ax.axhline(g_star[i], color=colour, linestyle="--", linewidth=1, label=f"optimum from S{i + 1}")
+        ax.axhline(g_rand[i], color=colour, linestyle=":", linewidth=1)
+    ax.set_xlabel("env steps per learner")
+    ax.set_ylabel("exact expected return\n(undiscounted)")
+    ax.set_title(title)
+    ax.legend(loc="lower right", ncols=2)
     return ax
