@@ -37,7 +37,7 @@ unit: $(STAMP)
 ## `chromium`, never a browser of Playwright's own), online and with the network blocked:
 ## no console error, no failed or external request, images shown, formulas typeset, no
 ## traceback, nothing wider than the column, prev/next links, animations that step,
-## precomputed controls (chapter 9's lab) that redraw for every setting,
+## precomputed controls (chapter 6's eq. (7) explorer, chapter 9's lab) that redraw for every setting,
 ## click-to-enlarge. Screenshots go to
 ## _build/browser/. It tests the html folder HTML (or PORTDOCK_HTML; default _build/html:
 ## run `make book` first), e.g. `make browser HTML=elsewhere/_build/html`.

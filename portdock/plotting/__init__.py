@@ -13,6 +13,8 @@ arrows are given in data coordinates: ``(d_col, d_row)``.
 - :mod:`portdock.plotting.sumtree`: the sum-tree search and its drawing;
 - :mod:`portdock.plotting.lab`: chapter 9's wind-and-expansion controls, precomputed data
   drawn by inline JavaScript (import it as ``from portdock.plotting import lab``).
+- :mod:`portdock.plotting.eq7_lab`: chapter 6's eq. (7) explorer, the same for δ, v and
+  ε_min (``from portdock.plotting import eq7_lab``).
 
 Introduced in chapter 1, *The port as a grid world*.
 """

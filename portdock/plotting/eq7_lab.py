@@ -189,7 +189,7 @@ _SCRIPT = r"""
   var q = function (s) { return root.querySelector(s); };
   var delta = q(".pd-eq7-delta"), v = q(".pd-eq7-v"), eps = q(".pd-eq7-eps");
   var canvas = q(".pd-eq7-canvas"), ctx = canvas.getContext("2d");
-  var WIDTH = 700, HEIGHT = 320, LEFT = 48, RIGHT = 12, TOP = 12, BOTTOM = 40;
+  var WIDTH = 700, HEIGHT = 320, LEFT = 56, RIGHT = 20, TOP = 12, BOTTOM = 40;
   var PW = WIDTH - LEFT - RIGHT, PH = HEIGHT - TOP - BOTTOM;
   var RAW = "#555555", CLIPPED = "#1f77b4", ONE = "#dc143c", FLOOR = "#808080";
   canvas.width = WIDTH; canvas.height = HEIGHT;
@@ -228,21 +228,21 @@ _SCRIPT = r"""
     var y1 = TOP + PH - 1 / ymax * PH;  // above 1: not a probability
     ctx.fillStyle = "rgba(220,20,60,0.07)"; ctx.fillRect(LEFT, TOP, PW, y1 - TOP);
     ctx.strokeStyle = "#000"; ctx.lineWidth = 1; ctx.strokeRect(LEFT + 0.5, TOP + 0.5, PW, PH);
-    ctx.fillStyle = "#000"; ctx.font = "12px sans-serif";
+    ctx.fillStyle = "#000"; ctx.font = "14px sans-serif";  // 10.5 pt at full size
     ctx.textAlign = "center"; ctx.textBaseline = "top";
     for (var t = 0; t <= D.t_max; t += 50) {
       var x = LEFT + t / D.t_max * PW;
       ctx.fillRect(x, TOP + PH, 1, 4); ctx.fillText(String(t), x, TOP + PH + 6);
     }
-    ctx.fillText("t", LEFT + PW / 2, TOP + PH + 22);
+    ctx.font = "italic 16px serif"; ctx.fillText("t", LEFT + PW / 2, TOP + PH + 22);
+    ctx.font = "14px sans-serif";
     var tick = ymax > 2.5 ? 1 : 0.25;
     ctx.textAlign = "right"; ctx.textBaseline = "middle";
     for (var y = 0; y <= ymax + 1e-9; y += tick) {
       var py = TOP + PH - y / ymax * PH;
       ctx.fillRect(LEFT - 4, py, 4, 1); ctx.fillText(g(y), LEFT - 6, py);
     }
-    ctx.save(); ctx.translate(12, TOP + PH / 2); ctx.rotate(-Math.PI / 2);
-    ctx.textAlign = "center"; ctx.fillText("ε", 0, 0); ctx.restore();
+    ctx.textAlign = "center"; ctx.font = "italic 16px serif"; ctx.fillText("ε", 10, TOP + PH / 2);
     [[1, ONE, 1, []], [e, FLOOR, 1, [2, 3]]].forEach(function (h) {  // ε = 1 and ε = ε_min
       var py = TOP + PH - h[0] / ymax * PH;
       ctx.save(); ctx.setLineDash(h[3]); ctx.strokeStyle = h[1]; ctx.lineWidth = h[2];

@@ -171,7 +171,7 @@ class PageVisit:
 #: What the page shows, read once it has settled: images, mathematics, raw TeX, outputs,
 #: warnings the build left on the page, code, tables or figures wider than the column
 #: (cut off or scrolled), navigation links, widgets, animations, labs (precomputed controls,
-#: portdock.plotting.lab).
+#: portdock.plotting.lab and portdock.plotting.eq7_lab).
 READ_PAGE_JS = r"""
 () => {
   const main = document.querySelector("main") || document.body;
@@ -227,6 +227,7 @@ READ_PAGE_JS = r"""
     widgetViews: views.length, widgetNotes: notes.length,
     animations: document.querySelectorAll(".animation").length,
     labs: main.querySelectorAll(".pd-lab").length,
+    eq7Labs: main.querySelectorAll(".pd-eq7").length,
   };
 }
 """
