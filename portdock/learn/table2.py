@@ -32,7 +32,9 @@ TABLE_II = (
              "the whole budget is kept: with 100 000, tuning runs that had been near-optimal fell back once "
              "their first data were overwritten; the marina has 2 540 x 4 state-actions"),
     TableRow("discount factor", "0.9", "0.99", False,
-             "with 0.9 the discounted optimum does not dock from a start 80-114 moves away (chapter 3)"),
+             "with 0.9 and the book's +10 at the berth the discounted optimum does not dock from the "
+             "marina's starts: the berth reward, discounted over the whole voyage, is worth less than the "
+             "expansion penalties paid on the way (chapter 3 splits the return by component)"),
     TableRow("initial learning rate", "1e-4", "1e-4 .. 1e-3", False,
              "PBT draws each member's initial rate log-uniformly from [1e-4, 1e-3], Table II's value the "
              "lowest; a first tuning population drawn from [3e-4, 3e-3] ended at its low end (chapter 8 plots "
