@@ -1,4 +1,4 @@
-"""Voyages under wind: sampled episodes of a policy, exact re-plans, and their drawing.
+"""Voyages under wind: sampled episodes of a policy and exact re-plans (drawn by :mod:`portdock.plotting.voyages`).
 
 A *voyage* is one sampled episode of a deterministic policy in a windy port: the cells the
 vessel passed and how it ended (``"docked"``, ``"collided"`` or ``"timeout"``). The paper's
@@ -8,11 +8,11 @@ wind and expansion depth: the optimal policy by value iteration, its nominal pat
 the map's starts, and its exact outcome (docking and collision probabilities, steps) in
 that wind without the expansion's penalties, so outcomes compare across depths and rewards.
 
-- :func:`voyages` samples voyages, :func:`collision_share` counts the ones that crashed,
-  :func:`draw_voyages` draws them (a cross where a voyage hit land);
+- :func:`voyages` samples voyages, :func:`collision_share` counts the ones that crashed
+  (:func:`portdock.plotting.voyages.draw_voyages` draws them);
 - :func:`exact_plan` is the one value iteration behind chapter 9's table, its widgets and
-  its animation (and chapter 10's reference route); :func:`draw_chart` draws the chart
-  with its expansion layers and downwind arrows, :func:`draw_plan` a plan on it;
+  its animation (and chapter 10's reference route); :func:`portdock.plotting.voyages.draw_plan`
+  draws a plan on its chart;
 - :func:`optimal_voyage` is *the* voyage's length that chapters 3, 8 and 10 quote: the
   exact optimum of the paper's task, in expected moves and along its nominal path.
 
@@ -26,16 +26,12 @@ from typing import NamedTuple
 
 import numpy as np
 
-from . import plotting
-
-from .exact.values import PolicyStats, policy_statistics, value_iteration
-
 from .exact.paths import nominal_path, rollout
+from .exact.values import PolicyStats, policy_statistics, value_iteration
 from .world.env import PortDockingEnv
 from .world.model import Rewards
 
-__all__ = ["voyages", "collision_share", "draw_voyages", "Plan", "exact_plan", "draw_chart", "draw_plan",
-           "VoyageLength", "optimal_voyage"]
+__all__ = ["voyages", "collision_share", "Plan", "exact_plan", "VoyageLength", "optimal_voyage"]
 
 
 def voyages(policy, env, start, n: int, seed: int = 0) -> list[tuple[list[tuple[int, int]], str]]:
@@ -99,20 +95,6 @@ def optimal_voyage(env=None) -> VoyageLength:
     return VoyageLength(np.asarray(expected, dtype=float), nominal)
 
 
-def draw_voyages(ax, trips, colour, alpha: float = 0.35, linewidth: float = 1.0):
-    """Draw ``trips`` as thin lines on ``ax`` (a chart drawn by :func:`portdock.plotting.plot_map`).
-
-    Each voyage is a line of ``colour`` through its cells; one that collided ends in a red
-    cross. Returns ``ax``.
-    """
-    for cells, event in trips:
-        pts = np.asarray(cells, dtype=float)
-        ax.plot(pts[:, 1], pts[:, 0], color=colour, alpha=alpha, linewidth=linewidth)
-        if event == "collided":
-            ax.plot(pts[-1, 1], pts[-1, 0], "x", color="crimson", markersize=7, mew=2)
-    return ax
-
-
 class Plan(NamedTuple):
     """The exact optimum for one wind and expansion depth (:func:`exact_plan`)."""
 
@@ -148,39 +130,3 @@ def exact_plan(port_map, level, direction=None, depth: int = 0, rewards: Rewards
     paths = [nominal_path(env, policy, s) for s in port_map.starts]
     outcome = policy_statistics(PortDockingEnv(port_map, **wind), policy)
     return Plan(level, direction, env, policy, paths, outcome, time.perf_counter() - t0)
-
-
-def draw_chart(ax, env, show_endpoints: bool = True):
-    """The chart of ``env``'s port with its expansion layers (orange) and downwind arrows.
-
-    The arrows are of equal length on water, without ``plot_wind``'s zone colours, which
-    would look like expansion layers. Returns ``ax``.
-    """
-    env = env.unwrapped
-    port_map = env.model.port_map
-    plotting.plot_map(port_map, env.model.layers, ax=ax, show_endpoints=show_endpoints)
-    plotting.plot_wind(env.wind, port_map, ax=ax, zones=False)
-    return ax
-
-
-def draw_plan(ax, plan: Plan, reference=None, title: str | None = None):
-    """Draw ``plan`` on ``ax``: :func:`draw_chart` of its task, then its nominal paths.
-
-    ``reference`` (optional) are paths drawn first in yellow (e.g. the windless path); the
-    plan's own paths are green. The title defaults to the wind, the depth and the exact
-    outcome from the worse start. Returns ``ax``.
-    """
-    ax.clear()
-    draw_chart(ax, plan.env)
-    reference = list(reference or [])
-    labels = (["windless path"] + [None] * (len(reference) - 1) if reference else [])
-    labels += ["re-planned path"] + [None] * (len(plan.paths) - 1)
-    colours = ["#ffd43b"] * len(reference) + ["#2f9e44"] * len(plan.paths)
-    plotting.plot_paths(reference + list(plan.paths), labels, ax=ax, colours=colours)
-    if title is None:
-        wind = f"{plan.level} wind" + (f" blowing {plan.direction}" if plan.direction else "")
-        title = (f"{wind}, depth {plan.env.unwrapped.expansion_depth}: "
-                 f"P(dock) {plan.outcome.success.min():.3f},\n"
-                 f"P(collide) {plan.outcome.collision.max():.3f} (re-planned in {plan.seconds:.2f} s)")
-    ax.set_title(title)
-    return ax

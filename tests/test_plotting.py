@@ -152,7 +152,7 @@ def _water_overlap(fig, port):
 
 def _map_figures():
     """Every map-figure function of the package, drawn on the bundled marina: (name, figure, port)."""
-    from portdock import voyages, world
+    from portdock import world
     from portdock.world.env import PortDockingEnv
     from portdock.world.wind import WindField
 
@@ -172,11 +172,11 @@ def _map_figures():
     plotting.plot_paths([path], ["a path"], ax=ax)
     figures.append(("plot_values + plot_paths", fig))
     fig, ax = plt.subplots()
-    voyages.draw_chart(ax, env)
+    plotting.draw_chart(ax, env)
     plotting.plot_paths([path], ["a path"], ax=ax)
     figures.append(("draw_chart + plot_paths", fig))
     fig, ax = plt.subplots()
-    voyages.draw_voyages(plotting.plot_wind(env.wind, port, ax=ax), [(path, "collided")], "red")
+    plotting.draw_voyages(plotting.plot_wind(env.wind, port, ax=ax), [(path, "collided")], "red")
     figures.append(("plot_wind + draw_voyages", fig))
     return port, figures
 

@@ -1,4 +1,4 @@
-"""Voyages, exact re-plans and their drawing (portdock.voyages), on known answers."""
+"""Voyages and exact re-plans (portdock.voyages), and their drawing (portdock.plotting.voyages), on known answers."""
 
 from collections import deque
 
@@ -9,7 +9,7 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 import pytest  # noqa: E402
 
-from portdock import world, voyages  # noqa: E402
+from portdock import plotting, world, voyages  # noqa: E402
 from portdock.exact.values import policy_statistics  # noqa: E402
 from portdock.world.env import PortDockingEnv  # noqa: E402
 from portdock.world.model import Rewards  # noqa: E402
@@ -68,7 +68,7 @@ def test_collision_share_and_the_drawing_count_the_crashes():
     with pytest.raises(ValueError):
         voyages.collision_share([])
     fig, ax = plt.subplots()
-    voyages.draw_voyages(ax, trips, "tab:blue")
+    plotting.draw_voyages(ax, trips, "tab:blue")
     crosses = [line for line in ax.lines if line.get_marker() == "x"]
     assert len(ax.lines) == len(trips) + 2 and len(crosses) == 2
     assert sorted(tuple(c.get_xydata()[0]) for c in crosses) == [(1.0, 0.0), (2.0, 1.0)]  # (col, row) of the ends
@@ -79,7 +79,7 @@ def test_draw_plan_titles_the_exact_outcome():
     port = world.training_harbour()
     plan = voyages.exact_plan(port, "medium", "N", depth=2, rewards=Rewards(collision=-50.0))
     fig, ax = plt.subplots()
-    voyages.draw_plan(ax, plan, reference=voyages.exact_plan(port, "none").paths)
+    plotting.draw_plan(ax, plan, reference=voyages.exact_plan(port, "none").paths)
     title = ax.get_title()
     assert "medium wind blowing N, depth 2" in title and f"P(dock) {plan.outcome.success.min():.3f}" in title
     plt.close(fig)
@@ -89,7 +89,7 @@ def test_draw_chart_draws_one_arrow_per_water_cell_of_the_sampling_grid():
     port = world.training_harbour()
     env = voyages.PortDockingEnv(port, wind="medium", wind_direction="N")
     fig, ax = plt.subplots()
-    voyages.draw_chart(ax, env)
+    plotting.draw_chart(ax, env)
     (quiver,) = [c for c in ax.collections if isinstance(c, matplotlib.quiver.Quiver)]
     rr, cc = np.mgrid[2:port.shape[0]:5, 2:port.shape[1]:5]
     assert len(quiver.U) == int((~port.land[rr, cc]).sum())

@@ -11,6 +11,8 @@ arrows are given in data coordinates: ``(d_col, d_row)``.
 - :mod:`portdock.plotting.curves`: learning curves and near-optimal shares;
 - :mod:`portdock.plotting.tables`: HTML result tables;
 - :mod:`portdock.plotting.sumtree`: the sum-tree search and its drawing;
+- :mod:`portdock.plotting.voyages`: sampled voyages and exact plans on the chart (chapter 9;
+  the simulation is :mod:`portdock.voyages`);
 - :mod:`portdock.plotting.lab`: chapter 9's wind-and-expansion controls, precomputed data
   drawn by inline JavaScript (import it as ``from portdock.plotting import lab``).
 
@@ -24,7 +26,8 @@ from .maps import plot_map, plot_paths, plot_policy, plot_values, plot_wind
 from .style import COLUMN_INCHES, LAND, LEVEL_COLOURS, MIN_FONT, SCORE_FLOOR, WATER, legend_below, use_book_style
 from .sumtree import draw_sum_tree, sum_tree_walk
 from .tables import html_table
+from .voyages import draw_chart, draw_plan, draw_voyages
 
 __all__ = ["plot_map", "plot_wind", "plot_paths", "plot_values", "plot_policy", "plot_learning_curves",
            "plot_counted_share", "plot_near_optimal_share", "use_book_style", "legend_below", "COLUMN_INCHES", "SCORE_FLOOR", "html_table",
-           "sum_tree_walk", "draw_sum_tree"]
+           "sum_tree_walk", "draw_sum_tree", "draw_voyages", "draw_chart", "draw_plan"]

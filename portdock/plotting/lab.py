@@ -24,7 +24,6 @@ from __future__ import annotations
 
 import json
 import uuid
-from importlib import import_module
 
 import numpy as np
 
@@ -123,7 +122,7 @@ def lab_data(port_map: PortMap, rewards=None, which=None) -> dict:
     each zone's level and direction), ``settings`` (per :func:`setting_key`: ``routes``,
     ``moves``, ``dock``, ``collide``, ``steps``, one entry per start).
     """
-    exact_plan = import_module("portdock.voyages").exact_plan  # voyages draws with plotting
+    from ..voyages import exact_plan
     which = settings() if which is None else [tuple(s) for s in which]
     if not which:
         raise ValueError("the lab needs at least one setting")
