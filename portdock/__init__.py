@@ -11,10 +11,13 @@ The package behind the book, shaped like it:
 - :mod:`portdock.learn` (chapters 2-8): replay, networks, schedules, tabular Q-learning,
   DQN and its family, Population Based Training, the improved learner;
 - :mod:`portdock.route` (chapter 10): grid path, turning points, B-spline, clearance, repair;
-- at the top: :mod:`portdock.plotting`, :mod:`portdock.stats`, :mod:`portdock.voyages`, the
-  command line :mod:`portdock.cli`, :mod:`portdock.experiment` and its results files
-  :mod:`portdock.results`, :mod:`portdock.cache`,
-  :mod:`portdock.provenance`, :mod:`portdock.threads`.
+- above them: :mod:`portdock.plotting`, :mod:`portdock.stats`, :mod:`portdock.voyages`
+  (simulation; its drawing is in :mod:`portdock.plotting.voyages`), the results files
+  :mod:`portdock.results`, then :mod:`portdock.experiment` and the command line
+  :mod:`portdock.cli`;
+- underneath every layer: :mod:`portdock.files` (atomic writes, the task fingerprint),
+  :mod:`portdock.provenance`, :mod:`portdock.threads`, :mod:`portdock.validate`
+  (``tests/test_layers.py`` checks that no import goes back up).
 
 Each module has one name, its home in a subpackage; each subpackage's ``__init__`` gathers
 the names a reader imports (``from portdock.world import bundled``).

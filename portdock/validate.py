@@ -6,6 +6,8 @@ Each returns the checked value in the form its callers compute with, or raises
 
 from __future__ import annotations
 
+import sys
+
 import numpy as np
 
 __all__ = ["positive_int", "check_rng", "as_model", "check_fields"]
@@ -27,14 +29,23 @@ def check_rng(rng) -> np.random.Generator:
     return rng
 
 
+def _is_model(obj) -> bool:
+    """Whether ``obj`` is a :class:`portdock.world.model.PortModel`, without importing the world.
+
+    This module sits under every layer, so it imports nothing from the package; no model
+    can exist before :mod:`portdock.world.model` is loaded, and once it is, its class is
+    taken from there.
+    """
+    module = sys.modules.get("portdock.world.model")
+    return module is not None and isinstance(obj, module.PortModel)
+
+
 def as_model(env):
     """The :class:`portdock.PortModel` behind an env (wrapped or not), or the model itself."""
-    from .world.model import PortModel
-
-    if isinstance(env, PortModel):
+    if _is_model(env):
         return env
     model = getattr(getattr(env, "unwrapped", env), "model", None)
-    if not isinstance(model, PortModel):
+    if not _is_model(model):
         raise TypeError(f"expected a PortDockingEnv or PortModel, got {type(env).__name__}")
     return model
 
