@@ -1,7 +1,8 @@
 """The paper's convergence experiment (DQN, Double DQN, Double DQN + PER, the improved learner).
 
-Runs :func:`portdock.experiment.main` from a checkout, so it is the same as
-``python -m portdock experiment paper``; see :mod:`portdock.experiment` for the options::
+Runs the command line's ``experiment`` subcommand (:func:`portdock.cli.main`) from a
+checkout, so it is the same as ``python -m portdock experiment paper``, and its results
+record that command; see :mod:`portdock.experiment` for the options::
 
     python benchmarks/paper_experiment.py --seeds 10     # full: 10 seeds per arm, 2 populations of 10
     python benchmarks/paper_experiment.py --quick        # 3 seeds per arm, one population of 4
@@ -17,7 +18,7 @@ from __future__ import annotations
 
 import sys
 
-from portdock import experiment
+from portdock.cli import main
 
 if __name__ == "__main__":
-    sys.exit(experiment.main(prog="python benchmarks/paper_experiment.py"))
+    sys.exit(main(["experiment", *sys.argv[1:]]))

@@ -8,6 +8,9 @@ evaluations are kept. It is too long for a book build on two cores, so it runs a
     python benchmarks/paper_experiment.py --seeds 10            # the same, from a checkout
     python benchmarks/paper_experiment.py --quick               # 3 seeds, a population of 4
 
+(the command, its checks and its exit statuses: :func:`portdock.cli.commands.experiment_command`;
+every unit trains through :func:`portdock.learn.improved.train`)
+
 and writes ``results/paper_experiment.json`` (``--out``): every run's history, the spec
 (task, settings, seeds), and its provenance (:func:`portdock.provenance.provenance`: the
 exact command, the commit, the learning code's hash, the machine) with the seconds. The
@@ -29,8 +32,6 @@ from __future__ import annotations
 
 import dataclasses
 import json
-import os
-import sys
 import time
 from pathlib import Path
 
@@ -38,9 +39,9 @@ import numpy as np
 
 from .learn import improved
 from .files import atomic_write_text, task_fingerprint
-from .results import (DEFAULT_OUT, FORMAT, ResultsError, format_summary, read_results_file, summarize)
+from .results import DEFAULT_OUT, FORMAT, ResultsError, read_results_file
 
-__all__ = ["ExperimentSpec", "run_experiment", "main", "return_curve", "units_of"]
+__all__ = ["ExperimentSpec", "run_experiment", "return_curve", "units_of"]
 
 @dataclasses.dataclass(frozen=True)
 class ExperimentSpec:
@@ -216,56 +217,9 @@ def _run_unit(spec: ExperimentSpec, env, arm: str, seeds: list, path: Path, chec
     trained = improved.train(env, arm, seeds, config=cfg, pbt=spec.pbt(seeds[0]) if arm == "improved" else None,
                              progress=progress, checkpoint_path=path, checkpoint_every=checkpoint_every,
                              resume=True)
-    agent = trained.agent.agent if arm == "improved" else trained.agent
+    agent = trained.agent  # a stacked DQN, or a PBT population: the same Learner protocol
     unit = {"arm": arm, "seeds": agent.seeds, "wall": round(time.perf_counter() - t0, 2),
             "seconds": round(agent.seconds, 2), "histories": [_compact(h) for h in agent.histories]}
     if arm == "improved":
         unit["pbt"] = {k: trained.extra[k] for k in ("lineage", "lr_history", "eval_history")}
     return unit
-
-
-def main(argv=None, prog: str = "python -m portdock experiment") -> int:
-    """The ``experiment`` command; returns the exit status (2 on bad input, one line on stderr).
-
-    Every flag, the results file and the memory of the largest unit are checked first
-    (:func:`portdock.cli.experiment_args.experiment_args`); ``prog`` is how the command is written in the
-    results' provenance and in ``--help``.
-    """
-    from .cli.args import EXIT_BAD_INPUT, EXIT_INTERRUPTED, CLIError
-    from .cli.commands import one_line
-    from .cli.experiment_args import experiment_args
-
-    argv = list(sys.argv[1:] if argv is None else argv)
-    try:
-        args = experiment_args(argv, prog)
-        import torch
-
-        torch.set_num_threads(1)
-        spec = ExperimentSpec(seeds=args.seeds, populations=args.populations, members=args.members,
-                              budget=args.budget, arms=args.arms, potential=args.potential, epsilon=args.epsilon)
-        t0 = time.perf_counter()
-        results = run_experiment(spec, args.out, args.checkpoint_every, progress=not args.no_progress,
-                                 argv=[prog, *argv], fresh=args.fresh)
-    except KeyboardInterrupt as err:
-        print(f"portdock: interrupted ({err or 'Ctrl-C'}); run the same command again to resume", file=sys.stderr)
-        return EXIT_INTERRUPTED
-    except (CLIError, ValueError) as err:  # ValueError: ResultsError, CheckpointError, the spec's own checks
-        print(f"portdock: error: {one_line(err)}", file=sys.stderr)
-        return EXIT_BAD_INPUT
-    except MemoryError as err:  # the estimate let it through; still one line
-        print(f"portdock: error: out of memory ({one_line(err)}); lower --seeds or --members", file=sys.stderr)
-        return EXIT_BAD_INPUT
-    except OSError as err:  # a disk that fills up, a folder removed during the run, ...
-        where = f" {err.filename}:" if getattr(err, "filename", None) else ""
-        print(f"portdock: error:{where} {err.strerror or one_line(err)}; the units already finished are kept in "
-              "--out", file=sys.stderr)
-        return 1
-    except Exception as err:  # a bug: one line, and the traceback on request
-        if os.environ.get("PORTDOCK_TRACEBACK"):
-            raise
-        print(f"portdock: internal error: {type(err).__name__}: {one_line(err)} (set PORTDOCK_TRACEBACK=1 to "
-              "see where)", file=sys.stderr)
-        return 1
-    print(f"wrote {args.out} in {time.perf_counter() - t0:.0f} s")
-    print(format_summary(summarize(results)))
-    return 0

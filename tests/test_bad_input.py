@@ -602,6 +602,41 @@ def test_ctrl_c_saves_the_run_and_says_how_to_resume(tmp_path):
     assert json.loads((run / "run.json").read_text())["status"] == "finished"
 
 
+def test_ctrl_c_saves_a_population_and_resume_continues_it(tmp_path, capsys):
+    """``--learner improved`` (a PBT population) stops on SIGTERM and saves; ``--resume`` continues the
+    population (its lineage and generators), and a flag that contradicts the checkpoint is refused."""
+    config = _write(tmp_path / "tiny.json", json.dumps(TINY))
+    run = tmp_path / "run"
+    proc = _cli("train", "--map", "training", "--learner", "improved", "--no-progress", "--steps", "5000000",
+                "--config", str(config), "--checkpoint-dir", str(run), "--checkpoint-every", "200", cwd=tmp_path)
+    _wait_for(run / "agent.pt", proc)
+    proc.send_signal(signal.SIGTERM)
+    out, err = proc.communicate(timeout=120)
+    assert proc.returncode == 130, err
+    assert "Traceback" not in err
+    record = json.loads((run / "run.json").read_text())
+    assert record["status"] == "interrupted" and "--learner improved" in record["resume"]
+    assert f"resume with: {record['resume']}" in err
+    from portdock import PortDockingEnv, world
+    from portdock.learn.pbt import PBT
+
+    env = PortDockingEnv(world.training_harbour(), wind="medium")
+    saved = PBT.load(run / "agent.pt", env)
+    assert saved.step == record["env_steps"] and saved.members == 10
+    assert record["seeds"] == saved.seeds
+    base = ["train", "--map", "training", "--no-progress", "--config", str(config), "--checkpoint-dir", str(run),
+            "--resume", "--steps", str(saved.step + 64)]
+    assert run_main([*base, "--learner", "dqn"]) == 2
+    assert "--learner dqn contradicts the checkpoint" in capsys.readouterr().err
+    assert run_main([*base, "--seed", "3"]) == 2
+    assert "--seed 3 contradicts the checkpoint, trained with seed 0" in capsys.readouterr().err
+    assert run_main([*base, "--learner", "improved"]) == 0
+    resumed = PBT.load(run / "agent.pt", env)
+    assert resumed.step == saved.step + 64 and resumed.lr_history["updates"][:len(saved.lr_history["updates"])] \
+        == saved.lr_history["updates"]
+    assert json.loads((run / "run.json").read_text())["status"] == "finished"
+
+
 def _wait_for_text(proc, text: str, seconds: float = 120) -> str:
     """Read ``proc``'s stderr until ``text`` shows up; returns what was read."""
     import threading

@@ -199,10 +199,6 @@ def test_learner_improved_trains_a_population_and_plans_with_its_best_member(tmp
 
 
 def test_learner_flags_are_checked_before_training(tmp_path, capsys):
-    run = tmp_path / "run"
-    assert main(["train", "--map", "training", "--learner", "improved", "--resume", "--checkpoint-dir",
-                 str(run)]) == 2
-    assert "not available for --learner improved" in capsys.readouterr().err
     assert main(["plan", "--map", "training", "--learner", "dqn", "--preset", "small", "--steps", "10"]) == 2
     assert "--preset applies to the default learner only" in capsys.readouterr().err
     assert main(["experiment", "paper", "--arms", "ppo", "--out", str(tmp_path / "r.json")]) == 2

@@ -5,6 +5,7 @@ import json
 import pytest
 
 from portdock import experiment, results
+from portdock.cli import main
 from portdock.provenance import source_hash
 
 TINY = experiment.ExperimentSpec(seeds=2, populations=1, members=2, budget=800, port="training",
@@ -69,9 +70,9 @@ def test_results_of_another_task_or_of_other_code_are_refused(tmp_path, monkeypa
 
 
 def test_bad_experiment_arguments_are_one_line(capsys, tmp_path):
-    assert experiment.main(["paper", "--arms", "dqn,ppo", "--out", str(tmp_path / "x.json")]) == 2
+    assert main(["experiment", "paper", "--arms", "dqn,ppo", "--out", str(tmp_path / "x.json")]) == 2
     assert "unknown learner 'ppo'" in capsys.readouterr().err
-    assert experiment.main(["paper", "--seeds", "0", "--out", str(tmp_path / "x.json")]) == 2
+    assert main(["experiment", "paper", "--seeds", "0", "--out", str(tmp_path / "x.json")]) == 2
     assert "seeds must be a positive" in capsys.readouterr().err
     assert not (tmp_path / "x.json").exists()
 
@@ -113,14 +114,15 @@ def test_the_commands_torch_free_copies_match_the_package():
     """The names, defaults and replay sizes the command checks without torch are the package's own."""
     import dataclasses
 
-    from portdock.cli import experiment_args as ea
+    from portdock.cli import args as ea
+    from portdock.cli import experiment_args
     from portdock.cli.task import learner_bytes
     from portdock.learn.presets import book_config
     from portdock.world.ports import bundled, training_harbour
 
     assert ea.EXPERIMENT_ARMS == tuple(experiment.improved.LEARNERS)
     assert set(ea.BASELINE_ARMS) == set(ea.EXPERIMENT_ARMS) - {"improved"}
-    assert ea.DEFAULT_RESULTS == results.DEFAULT_OUT and ea.RESULTS_FORMAT == results.FORMAT
+    assert ea.DEFAULT_RESULTS == results.DEFAULT_OUT and experiment_args.RESULTS_FORMAT == results.FORMAT
     defaults = {f.name: f.default for f in dataclasses.fields(experiment.ExperimentSpec)}
     assert ea.DEFAULT_COUNTS == {k: defaults[k] for k in ("seeds", "populations", "members")}
     for pm in (bundled(), training_harbour()):
@@ -128,7 +130,7 @@ def test_the_commands_torch_free_copies_match_the_package():
             for spec in (experiment.ExperimentSpec(), experiment.ExperimentSpec(budget=800, potential="none",
                                                                                 epsilon="paper")):
                 cfg = spec.config(arm, pm)
-                assert (cfg.buffer_size, cfg.prioritized) == ea.ARM_REPLAY[arm]
+                assert (cfg.buffer_size, cfg.prioritized) == experiment_args.ARM_REPLAY[arm]
                 estimate = book_config(buffer_size=cfg.buffer_size, prioritized=cfg.prioritized)
                 assert learner_bytes(estimate, 7, pm.land.size) == learner_bytes(cfg, 7, pm.land.size)
 
@@ -185,7 +187,7 @@ def test_bad_experiment_input_is_refused_before_torch_loads(tmp_path):
 
 def test_the_help_says_how_quick_meets_explicit_counts(capsys):
     with pytest.raises(SystemExit) as exit_:
-        experiment.main(["--help"])
+        main(["experiment", "--help"])
     assert exit_.value.code == 0
     text = " ".join(capsys.readouterr().out.split())
     assert "giving any of them together with --quick is refused" in text

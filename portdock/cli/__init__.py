@@ -3,8 +3,10 @@
 ``plan`` trains a Double DQN + PER learner on a port (the bundled marina, an image or an
 ASCII file), follows its greedy policy from a start, smooths the grid path into a route
 and writes a figure and a JSON summary. ``train`` trains with checkpoints and can resume.
-``experiment`` runs the paper's convergence experiment (:func:`portdock.experiment.main`),
-its flags checked under the same contract by :mod:`portdock.cli.experiment_args`.
+``experiment`` runs the paper's convergence experiment (:func:`portdock.experiment.run_experiment`),
+a subcommand like the others, its flags checked under the same contract by
+:mod:`portdock.cli.experiment_args`. All three train through one entry point,
+:func:`portdock.learn.improved.train`.
 
 Every flag, path and value is checked before anything expensive starts (:func:`validate`,
 then :func:`prepare`): a bad one ends with one line saying what is wrong and how to fix
@@ -23,7 +25,7 @@ import sys
 from .args import (DQN_CHECKPOINT_KEYS, EXIT_BAD_INPUT, EXIT_INTERRUPTED, LARGE_WATER, CLIError,  # noqa: F401
                    build_parser)
 from .checks import validate  # noqa: F401
-from .commands import one_line, plan, train_command, warn_if_the_optimum_does_not_dock  # noqa: F401
+from .commands import experiment_command, one_line, plan, train_command, warn_if_the_optimum_does_not_dock  # noqa: F401
 from .task import Task, config_from_args, learner_bytes, load_map, prepare  # noqa: F401
 
 __all__ = ["main", "build_parser", "validate", "prepare", "CLIError", "EXIT_BAD_INPUT", "EXIT_INTERRUPTED"]
@@ -37,18 +39,9 @@ def main(argv=None) -> int:
     from ..exact.cost import progress_bars
 
     argv = list(sys.argv[1:] if argv is None else argv)
-    if argv[:1] == ["experiment"]:  # its own options: portdock.experiment
-        from .experiment_args import experiment_args
-
-        try:  # the torch-free checks first, so that a bad flag is refused before torch loads
-            experiment_args(argv[1:])
-        except CLIError as err:
-            print(f"portdock: error: {one_line(err)}", file=sys.stderr)
-            return EXIT_BAD_INPUT
-        from .. import experiment
-
-        return experiment.main(argv[1:])
     args = build_parser().parse_args(argv)
+    if args.command == "experiment":
+        return _experiment(args, argv)
     if args.threads is not None:
         threads.set_threads(args.threads)
     try:
@@ -77,6 +70,20 @@ def main(argv=None) -> int:
         print(f"portdock: internal error: {type(err).__name__}: {one_line(err)} (set PORTDOCK_TRACEBACK=1 to "
               "see where)", file=sys.stderr)
         return 1
+
+
+def _experiment(args, argv) -> int:
+    """The ``experiment`` subcommand: its torch-free checks first, then the run under the signal guard."""
+    from ..learn.runs import signal_guard
+    from .experiment_args import check_experiment_args
+
+    try:  # before torch loads, so that a bad flag is refused at once
+        check_experiment_args(args)
+    except CLIError as err:
+        print(f"portdock: error: {one_line(err)}", file=sys.stderr)
+        return EXIT_BAD_INPUT
+    with signal_guard(claim=True):
+        return experiment_command(args, ["python -m portdock experiment", *argv[argv.index("experiment") + 1:]])
 
 
 if __name__ == "__main__":  # pragma: no cover

@@ -33,8 +33,43 @@ DQN_CHECKPOINT_KEYS = ("kind", "config", "seeds", "task", "counters", "seconds",
 #: Pillow warns above this many pixels (a possible decompression bomb); refused here.
 MAX_IMAGE_PIXELS = 89_478_485
 
+# -- the experiment command's constants: copies of the package's own (a test checks they
+# match), kept here so that its flags are checked without loading torch
+#: The arms, as :data:`portdock.learn.improved.LEARNERS` names them.
+EXPERIMENT_ARMS = ("dqn", "ddqn", "ddqn_per", "improved")
+#: The arms whose learners ``--seeds`` counts (one stacked DQN each).
+BASELINE_ARMS = ("dqn", "ddqn", "ddqn_per")
+#: The default results file, as :data:`portdock.results.DEFAULT_OUT` (a test checks they match).
+DEFAULT_RESULTS = Path("results") / "paper_experiment.json"
+#: The results file of ``--quick`` unless ``--out`` is given.
+QUICK_RESULTS = DEFAULT_RESULTS.with_name("paper_experiment_quick.json")
+#: ``--seeds``, ``--populations`` and ``--members`` without ``--quick`` and with it.
+DEFAULT_COUNTS = {"seeds": 10, "populations": 2, "members": 10}
+QUICK_COUNTS = {"seeds": 3, "populations": 1, "members": 4}
+#: Largest ``--seeds`` and ``--members`` accepted (the memory estimate refuses far fewer on most machines).
+MAX_LEARNERS = 10**6
+#: Largest ``--populations`` accepted (the populations train one after another).
+MAX_POPULATIONS = 1_000
+
+EXPERIMENT_EPILOG = f"""\
+--quick is a preset: {QUICK_COUNTS['seeds']} seeds per baseline arm and {QUICK_COUNTS['populations']} \
+population of {QUICK_COUNTS['members']} members, written to
+{QUICK_RESULTS} unless --out is given. It sets --seeds, --populations and
+--members, so giving any of them together with --quick is refused (drop one or the other).
+
+A flag that would have no effect is refused too: --seeds without a baseline arm
+({', '.join(BASELINE_ARMS)}) in --arms, --populations or --members without improved.
+
+Every flag, the results file and the memory the largest unit needs are checked before
+any training; bad input ends with one line naming the flag and exit status 2, and
+nothing is written. An interrupted run continues when the same command is run again."""
+
+#: The experiment command's description in ``--help``.
+EXPERIMENT_DESCRIPTION = "Run (or resume) the paper's convergence experiment and write one results file."
+
 #: The first line of ``--help``.
-DESCRIPTION = "The command line: ``python -m portdock plan`` and ``python -m portdock train``."
+DESCRIPTION = ("The command line: ``python -m portdock plan``, ``python -m portdock train`` and "
+               "``python -m portdock experiment``.")
 
 EPILOG = """\
 threads: numpy's BLAS and torch run on ONE thread unless --threads N or the environment
@@ -119,9 +154,11 @@ def build_parser() -> argparse.ArgumentParser:
     _add_task_args(plan)
     _add_plan_args(plan)
 
-    sub.add_parser("experiment", add_help=False,
-                   help="run (or resume) the paper's convergence experiment and write results/paper_experiment.json "
-                        "(python -m portdock experiment --help)")
+    experiment = sub.add_parser("experiment", description=EXPERIMENT_DESCRIPTION, epilog=EXPERIMENT_EPILOG,
+                                formatter_class=argparse.RawDescriptionHelpFormatter,
+                                help="run (or resume) the paper's convergence experiment and write "
+                                     "results/paper_experiment.json")
+    _add_experiment_args(experiment)
     train = sub.add_parser("train", help="train with checkpoints; resume with --resume",
                            epilog=EPILOG, formatter_class=argparse.RawDescriptionHelpFormatter)
     _add_task_args(train)
@@ -200,4 +237,42 @@ def _add_train_args(sp) -> None:
     sp.add_argument("--json", type=Path, help="summary file (JSON) of the run")
 
 
-# -- 1. flags and paths, before anything is read or computed -----------------------------
+# -- the experiment command's flags ------------------------------------------------------
+def _whole_number(text: str) -> int:
+    """Any whole number (its range is checked with the flag's name, after parsing)."""
+    try:
+        return int(text)
+    except ValueError:
+        shown = text if len(text) <= 40 else text[:20] + "..."
+        raise argparse.ArgumentTypeError(f"expected a whole number, got {shown!r}") from None
+
+
+def _add_experiment_args(p) -> None:
+    """The experiment command's flags (their ranges and combinations: :mod:`portdock.cli.experiment_args`)."""
+    p.add_argument("name", nargs="?", default="paper", choices=["paper"], help="the experiment (only 'paper')")
+    p.add_argument("--seeds", type=_whole_number, default=None,
+                   help=f"learners per baseline arm, 1 to {count_text(MAX_LEARNERS)} (default "
+                        f"{DEFAULT_COUNTS['seeds']})")
+    p.add_argument("--populations", type=_whole_number, default=None,
+                   help=f"PBT populations of the improved learner, 1 to {count_text(MAX_POPULATIONS)} (default "
+                        f"{DEFAULT_COUNTS['populations']})")
+    p.add_argument("--members", type=_whole_number, default=None,
+                   help=f"members per population, 2 to {count_text(MAX_LEARNERS)} (default "
+                        f"{DEFAULT_COUNTS['members']})")
+    p.add_argument("--budget", type=_whole_number, default=None,
+                   help="env steps per learner (default: the port's budget)")
+    p.add_argument("--arms", default=",".join(EXPERIMENT_ARMS),
+                   help=f"comma-separated arms, each at most once (default all: {','.join(EXPERIMENT_ARMS)})")
+    p.add_argument("--potential", choices=["chart_q", "chart", "distance", "none"], default=None,
+                   help="the help from the chart (default the preset's)")
+    p.add_argument("--epsilon", choices=["linear", "exponential", "paper"], default=None,
+                   help="the ε schedule of every arm (default each arm's own: eq. (7) for the improved learner)")
+    p.add_argument("--quick", action="store_true",
+                   help=f"{QUICK_COUNTS['seeds']} seeds per arm and one population of {QUICK_COUNTS['members']} "
+                        "members; refused together with --seeds, --populations or --members")
+    p.add_argument("--out", type=Path, default=None,
+                   help=f"results file (default {DEFAULT_RESULTS}; {QUICK_RESULTS} with --quick)")
+    p.add_argument("--checkpoint-every", type=_whole_number, default=25_000,
+                   help="env steps between checkpoints of a unit (default 25000)")
+    p.add_argument("--fresh", action="store_true", help="start over instead of resuming --out")
+    p.add_argument("--no-progress", action="store_true", help="hide the progress bars")

@@ -99,9 +99,6 @@ def validate(args) -> None:
     _check_figure_suffix(getattr(args, "out", None))
     if args.resume and args.checkpoint_dir is None:
         raise CLIError("--resume needs --checkpoint-dir, the folder of the run to continue")
-    if args.resume and getattr(args, "learner", None) == "improved":
-        raise CLIError("--resume is not available for --learner improved (a PBT population); "
-                       "use --learner ddqn_per to train a resumable single learner")
     _check_checkpoint_dir(args.checkpoint_dir)
     written = [(flag, p) for flag, p in outputs if p is not None]
     if args.checkpoint_dir is not None:

@@ -1,4 +1,5 @@
-"""The two commands, ``plan`` and ``train``: train (with checkpoints and Ctrl-C), then report.
+"""The commands: ``plan`` and ``train`` train through :func:`portdock.learn.improved.train`, then report;
+``experiment`` runs :func:`portdock.experiment.run_experiment`.
 
 Part of :mod:`portdock.cli`.
 """
@@ -14,7 +15,7 @@ from pathlib import Path
 import numpy as np
 
 from .args import CLIError, EXIT_INTERRUPTED
-from .runs import StopOnSignal, run_record, save_interrupted
+from .runs import save_interrupted
 from .task import Task
 
 
@@ -50,78 +51,55 @@ def warn_if_the_optimum_does_not_dock(env, scorer, horizon: int) -> float:
     return worst
 
 
-def _train(args, task: Task, argv, until: int | None = None):
-    """Build or load the learner and train it under the Ctrl-C guard.
+def _train(args, task: Task, argv):
+    """Train (or continue) the task's learner through :func:`portdock.learn.improved.train`.
 
-    Returns ``(agent, interrupted, optimal_success, until)``.
+    The one training entry point does the checkpoints, the resume, the stop rule, the
+    signals and the run record; here go the command line's messages: temporaries of an
+    interrupted save removed, the warning when even the optimum may not dock, the budget,
+    and on Ctrl-C or SIGTERM the saved run and how to resume it. Returns ``(trained,
+    optimal_success, until)``, with ``trained`` None when the run was interrupted.
     """
-    from ..learn import checkpoint as ckpt
-    from ..exact.evaluation import first_near_optimal
+    from ..files import remove_stale_temporaries
+    from ..learn import improved
+    from ..learn.runs import Interrupted, signal_guard
 
     env, path = task.env, task.checkpoint
-    agent, population, until = _learner(args, task, until)
-    optimal_success = warn_if_the_optimum_does_not_dock(env, agent.scorer, agent.config.max_episode_steps)
-    auto = args.steps is None and task.resume_state is None  # the port's budget: stop once near-optimal
-    if auto:
-        print(f"portdock: training until near-optimal on the exact score (3 evaluations in a row), at most "
-              f"{until:,} env steps (60 000 + 100 per water cell); --steps sets a fixed budget", file=sys.stderr)
-    guard = StopOnSignal()
-
-    def callback(a) -> bool:
-        if population is not None:
-            population.after_iteration(a)  # PBT's exploit and explore steps
-        return guard(a)
-
-    def near_optimal(a) -> bool:  # asked right after each evaluation: the policy that counted is kept
-        return auto and any(first_near_optimal(h) for h in a.histories)
-
-    with guard:
-        agent.run(until=until, progress=not args.no_progress, checkpoint_path=path,
-                  checkpoint_every=args.checkpoint_every if path is not None else None, callback=callback,
-                  saver=population.save if population is not None else None, stop=near_optimal)
-        interrupted = guard.signal is not None and agent.step < until
-        if interrupted:
-            save_interrupted(args, agent, population, argv, path, until)
-        elif path is not None:
-            ckpt.atomic_write_text(path.parent / "run.json",
-                                   json.dumps(run_record(agent, argv, "finished", path, until), indent=2))
-    return agent, interrupted, optimal_success, until
-
-
-def _learner(args, task: Task, until: int | None):
-    """The DQN (or PBT population) to train: loaded from ``--resume``'s checkpoint, or new.
-
-    Removes temporaries left by an interrupted save first. Returns ``(agent, population,
-    until)``: ``population`` is None unless the improved learner trains a new population.
-    """
-    from ..learn import checkpoint as ckpt
-    from ..learn.dqn import DQN
-
-    env, cfg, path = task.env, task.config, task.checkpoint
     if path is not None:
-        for stale in ckpt.remove_stale_temporaries(path):
+        for stale in remove_stale_temporaries(path):
             print(f"portdock: removed {stale.name}, left in {stale.parent} by a save that was interrupted",
                   file=sys.stderr)
-    if task.resume_state is not None:
+    resume = task.resume_state is not None
+    auto = args.steps is None and not resume  # the port's budget: stop once near-optimal
+    seed = args.seed if args.seed is not None else 0
+    found = {}
+
+    def on_start(runner) -> None:
+        found["until"] = args.steps if args.steps is not None else runner.config.total_steps
+        found["optimal_success"] = warn_if_the_optimum_does_not_dock(env, runner.scorer,
+                                                                     runner.config.max_episode_steps)
+        if auto:
+            print(f"portdock: training until near-optimal on the exact score (3 evaluations in a row), at most "
+                  f"{found['until']:,} env steps (60 000 + 100 per water cell); --steps sets a fixed budget",
+                  file=sys.stderr)
+
+    with signal_guard(claim=True):  # the command line owns its signals, even where it inherited them ignored
         try:
-            agent = DQN.load(path, env)
+            trained = improved.train(
+                env, task.learner, None if resume else [seed], config=None if resume else task.config,
+                until=args.steps if resume else None, stop="best" if auto else "none",
+                progress=not args.no_progress, checkpoint_path=path,
+                checkpoint_every=args.checkpoint_every if path is not None else None, resume=resume,
+                record=path.parent / "run.json" if path is not None else None, command=argv, on_start=on_start)
+        except Interrupted as stop:
+            save_interrupted(args, stop.agent, argv, stop.checkpoint, found["until"])
+            return None, found["optimal_success"], found["until"]
         except (KeyError, RuntimeError, TypeError, ValueError) as err:
+            if not resume or found:
+                raise
             raise CLIError(f"--resume: cannot continue from {path} ({type(err).__name__}: {err}); "
                            "train afresh in another --checkpoint-dir") from None
-        until = args.steps if args.steps is not None else agent.config.total_steps
-    population = None
-    if task.resume_state is None:
-        seed = args.seed if args.seed is not None else 0
-        if getattr(args, "learner", None) == "improved":
-            from ..learn.improved import improved_pbt
-            from ..learn.pbt import PBT
-
-            population = PBT(env, cfg, improved_pbt(seed))
-            agent = population.agent
-        else:
-            agent = DQN(env, cfg, seeds=[seed])
-        until = cfg.total_steps
-    return agent, population, until
+    return trained, found["optimal_success"], found["until"]
 
 
 def plan(args, task: Task, argv) -> int:
@@ -131,19 +109,19 @@ def plan(args, task: Task, argv) -> int:
     from ..route.repair import plan_route
     from ..route.turns import turning_points
     from ..route.grid import grid_path as route_grid_path
-    from ..learn.checkpoint import atomic_write_text
+    from ..files import atomic_write_text
 
     t0 = time.perf_counter()
-    agent, interrupted, optimal_success, _ = _train(args, task, argv)
-    if interrupted:
+    trained, optimal_success, _ = _train(args, task, argv)
+    if trained is None:
         return EXIT_INTERRUPTED
     seconds = time.perf_counter() - t0
+    agent = trained.agent
     env, horizon = task.env, agent.config.max_episode_steps
     from ..exact.evaluation import first_near_optimal
-    from ..learn.improved import best_learner
 
-    best = best_learner(agent.histories)  # the member near-optimal first, else the best final score
-    policy = agent.greedy_policies()[best]
+    best = trained.best  # the member near-optimal first, else the best final score
+    policy = trained.policies[best]
     pm = env.port_map
     start = pm.starts[0]
     stats = policy_statistics(env, policy, horizon=horizon)
@@ -167,7 +145,7 @@ def plan(args, task: Task, argv) -> int:
         "success_probability": float(stats.success[0]),
         "optimal_success_probability": optimal_success,
         "env_steps": int(agent.step), "seconds": round(seconds, 2),
-        "learner": getattr(args, "learner", None) or "ddqn_per", "member": best, "members": agent.members,
+        "learner": task.learner, "member": best, "members": agent.members,
         "near_optimal": first_near_optimal(agent.histories[best]) is not None,
     }
     if args.json:
@@ -187,7 +165,7 @@ def _write_route_figure(out: Path, env, wind: str, grid_path, route) -> None:
     import matplotlib.pyplot as plt
 
     from .. import plotting
-    from ..learn.checkpoint import atomic_write
+    from ..files import atomic_write
 
     pm = env.port_map
     fig, ax = plt.subplots(figsize=(8, 6))
@@ -202,11 +180,14 @@ def _write_route_figure(out: Path, env, wind: str, grid_path, route) -> None:
 
 
 def train_command(args, task: Task, argv) -> int:
-    from ..learn.checkpoint import atomic_write_text
+    """The ``train`` command: train (or continue) with checkpoints; write ``--json``'s record of the run."""
+    from ..files import atomic_write_text
+    from ..learn.runs import run_record
 
-    agent, interrupted, _, until = _train(args, task, argv)
-    if interrupted:
+    trained, _, until = _train(args, task, argv)
+    if trained is None:
         return EXIT_INTERRUPTED
+    agent = trained.agent
     if args.json is not None:
         atomic_write_text(args.json, json.dumps(run_record(agent, argv, "finished", task.checkpoint, until),
                                                 indent=2))
@@ -216,5 +197,55 @@ def train_command(args, task: Task, argv) -> int:
     return 0
 
 
+def experiment_command(args, command_line) -> int:
+    """The ``experiment`` command, its flags checked (:func:`portdock.cli.experiment_args.check_experiment_args`).
+
+    Runs :func:`portdock.experiment.run_experiment` (every unit through
+    :func:`portdock.learn.improved.train`) and prints the summary; ``command_line`` is the
+    command as the results' provenance records it. Returns the exit status: 0 done, 130
+    interrupted (run the same command again to resume), 2 a results file or checkpoint
+    that cannot be resumed (one line), 1 a full disk or a bug (one line).
+    """
+    import os
+
+    from ..experiment import ExperimentSpec, run_experiment
+    from ..results import format_summary, summarize
+    from .args import EXIT_BAD_INPUT
+
+    try:
+        import torch
+
+        torch.set_num_threads(1)
+        spec = ExperimentSpec(seeds=args.seeds, populations=args.populations, members=args.members,
+                              budget=args.budget, arms=args.arms, potential=args.potential, epsilon=args.epsilon)
+        t0 = time.perf_counter()
+        results = run_experiment(spec, args.out, args.checkpoint_every, progress=not args.no_progress,
+                                 argv=command_line, fresh=args.fresh)
+    except KeyboardInterrupt as err:
+        print(f"portdock: interrupted ({err or 'Ctrl-C'}); run the same command again to resume", file=sys.stderr)
+        return EXIT_INTERRUPTED
+    except (CLIError, ValueError) as err:  # ValueError: ResultsError, CheckpointError, the spec's own checks
+        print(f"portdock: error: {one_line(err)}", file=sys.stderr)
+        return EXIT_BAD_INPUT
+    except MemoryError as err:  # the estimate let it through; still one line
+        print(f"portdock: error: out of memory ({one_line(err)}); lower --seeds or --members", file=sys.stderr)
+        return EXIT_BAD_INPUT
+    except OSError as err:  # a disk that fills up, a folder removed during the run, ...
+        where = f" {err.filename}:" if getattr(err, "filename", None) else ""
+        print(f"portdock: error:{where} {err.strerror or one_line(err)}; the units already finished are kept in "
+              "--out", file=sys.stderr)
+        return 1
+    except Exception as err:  # a bug: one line, and the traceback on request
+        if os.environ.get("PORTDOCK_TRACEBACK"):
+            raise
+        print(f"portdock: internal error: {type(err).__name__}: {one_line(err)} (set PORTDOCK_TRACEBACK=1 to "
+              "see where)", file=sys.stderr)
+        return 1
+    print(f"wrote {args.out} in {time.perf_counter() - t0:.0f} s")
+    print(format_summary(summarize(results)))
+    return 0
+
+
 def one_line(err: BaseException) -> str:
+    """``err``'s message on one line (its type's name if it has none)."""
     return " ".join(str(err).split()) or type(err).__name__

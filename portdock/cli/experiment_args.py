@@ -1,9 +1,9 @@
-"""The experiment command's flags, and the checks made before it starts.
+"""The checks the experiment command makes before it starts (its flags: :mod:`portdock.cli.args`).
 
-``python -m portdock experiment paper`` (:func:`portdock.experiment.main`) keeps the
+``python -m portdock experiment paper`` (:func:`portdock.cli.commands.experiment_command`) keeps the
 command line's contract: every flag, path and size is checked before a learner is built,
 and a bad one ends with one line that names the flag, exit status 2, and nothing written.
-:func:`experiment_args` makes every check without loading torch, so that a refusal takes
+:func:`check_experiment_args` makes every check without loading torch, so that a refusal takes
 about as long as starting Python: the flags' ranges and combinations, the results file and
 its checkpoints, and the memory the largest unit of work will need, estimated before
 anything is allocated, as ``train`` does (:func:`portdock.cli.task.learner_bytes`).
@@ -17,16 +17,10 @@ import argparse
 import json
 from pathlib import Path
 
-from .args import MAX_STEPS, CLIError, _Parser, count_text
+from .args import (BASELINE_ARMS, DEFAULT_COUNTS, DEFAULT_RESULTS, EXPERIMENT_ARMS, MAX_LEARNERS, MAX_POPULATIONS,
+                   MAX_STEPS, QUICK_COUNTS, QUICK_RESULTS, CLIError, build_parser, count_text)
 from .checks import _check_output_file
 
-#: The arms, as :data:`portdock.learn.improved.LEARNERS` names them (a test checks they match;
-#: kept here so that the flags are checked without loading torch).
-EXPERIMENT_ARMS = ("dqn", "ddqn", "ddqn_per", "improved")
-#: The arms whose learners ``--seeds`` counts (one stacked DQN each).
-BASELINE_ARMS = ("dqn", "ddqn", "ddqn_per")
-#: The default results file, as :data:`portdock.results.DEFAULT_OUT` (a test checks they match).
-DEFAULT_RESULTS = Path("results") / "paper_experiment.json"
 #: The results files' format, as :data:`portdock.results.FORMAT` (a test checks they match).
 RESULTS_FORMAT = 1
 #: Each arm's replay memory as :func:`portdock.learn.improved.learner_config` sets it, the
@@ -34,72 +28,6 @@ RESULTS_FORMAT = 1
 #: prioritized (a test checks the estimate against the arms' real configs).
 ARM_REPLAY = {"dqn": (300_000, False), "ddqn": (300_000, False), "ddqn_per": (300_000, True),
               "improved": (300_000, True)}
-#: The results file of ``--quick`` unless ``--out`` is given.
-QUICK_RESULTS = DEFAULT_RESULTS.with_name("paper_experiment_quick.json")
-#: ``--seeds``, ``--populations`` and ``--members`` without ``--quick`` and with it.
-DEFAULT_COUNTS = {"seeds": 10, "populations": 2, "members": 10}
-QUICK_COUNTS = {"seeds": 3, "populations": 1, "members": 4}
-#: Largest ``--seeds`` and ``--members`` accepted (the memory estimate refuses far fewer on most machines).
-MAX_LEARNERS = 10**6
-#: Largest ``--populations`` accepted (the populations train one after another).
-MAX_POPULATIONS = 1_000
-
-EPILOG = f"""\
---quick is a preset: {QUICK_COUNTS['seeds']} seeds per baseline arm and {QUICK_COUNTS['populations']} \
-population of {QUICK_COUNTS['members']} members, written to
-{QUICK_RESULTS} unless --out is given. It sets --seeds, --populations and
---members, so giving any of them together with --quick is refused (drop one or the other).
-
-A flag that would have no effect is refused too: --seeds without a baseline arm
-({', '.join(BASELINE_ARMS)}) in --arms, --populations or --members without improved.
-
-Every flag, the results file and the memory the largest unit needs are checked before
-any training; bad input ends with one line naming the flag and exit status 2, and
-nothing is written. An interrupted run continues when the same command is run again."""
-
-
-def _whole_number(text: str) -> int:
-    """Any whole number (its range is checked with the flag's name, after parsing)."""
-    try:
-        return int(text)
-    except ValueError:
-        shown = text if len(text) <= 40 else text[:20] + "..."
-        raise argparse.ArgumentTypeError(f"expected a whole number, got {shown!r}") from None
-
-
-def build_experiment_parser(prog: str = "python -m portdock experiment") -> argparse.ArgumentParser:
-    """The argument parser of the experiment command, ``prog`` (errors in one line, exit status 2)."""
-    p = _Parser(prog=prog, epilog=EPILOG,
-                formatter_class=argparse.RawDescriptionHelpFormatter,
-                description="Run (or resume) the paper's convergence experiment and write one results file.")
-    p.add_argument("name", nargs="?", default="paper", choices=["paper"], help="the experiment (only 'paper')")
-    p.add_argument("--seeds", type=_whole_number, default=None,
-                   help=f"learners per baseline arm, 1 to {count_text(MAX_LEARNERS)} (default "
-                        f"{DEFAULT_COUNTS['seeds']})")
-    p.add_argument("--populations", type=_whole_number, default=None,
-                   help=f"PBT populations of the improved learner, 1 to {count_text(MAX_POPULATIONS)} (default "
-                        f"{DEFAULT_COUNTS['populations']})")
-    p.add_argument("--members", type=_whole_number, default=None,
-                   help=f"members per population, 2 to {count_text(MAX_LEARNERS)} (default "
-                        f"{DEFAULT_COUNTS['members']})")
-    p.add_argument("--budget", type=_whole_number, default=None,
-                   help="env steps per learner (default: the port's budget)")
-    p.add_argument("--arms", default=",".join(EXPERIMENT_ARMS),
-                   help=f"comma-separated arms, each at most once (default all: {','.join(EXPERIMENT_ARMS)})")
-    p.add_argument("--potential", choices=["chart_q", "chart", "distance", "none"], default=None,
-                   help="the help from the chart (default the preset's)")
-    p.add_argument("--epsilon", choices=["linear", "exponential", "paper"], default=None,
-                   help="the ε schedule of every arm (default each arm's own: eq. (7) for the improved learner)")
-    p.add_argument("--quick", action="store_true",
-                   help=f"{QUICK_COUNTS['seeds']} seeds per arm and one population of {QUICK_COUNTS['members']} "
-                        "members; refused together with --seeds, --populations or --members")
-    p.add_argument("--out", type=Path, default=None,
-                   help=f"results file (default {DEFAULT_RESULTS}; {QUICK_RESULTS} with --quick)")
-    p.add_argument("--checkpoint-every", type=_whole_number, default=25_000,
-                   help="env steps between checkpoints of a unit (default 25000)")
-    p.add_argument("--fresh", action="store_true", help="start over instead of resuming --out")
-    p.add_argument("--no-progress", action="store_true", help="hide the progress bars")
-    return p
 
 
 def _shown(value: int) -> str:
@@ -239,16 +167,22 @@ def _check_memory(args) -> None:
                               "not even one fits: free some memory"))
 
 
-def experiment_args(argv: list, prog: str = "python -m portdock experiment") -> argparse.Namespace:
-    """Parse and check the experiment command's flags, paths and memory, without loading torch.
+def experiment_args(argv: list) -> argparse.Namespace:
+    """``python -m portdock experiment ARGV``'s flags, parsed (:func:`portdock.cli.args.build_parser`) and checked.
 
-    Returns the parsed flags with the counts filled in (``--quick``'s or the defaults),
-    ``arms`` as a tuple, ``out`` the results file and ``explicit`` the count flags given.
-    Raises :class:`CLIError` (one line naming the flag) on bad input; argparse exits with
-    status 2 on a value that is not of the flag's type. ``prog`` names the command in
-    ``--help`` and argparse's messages.
+    argparse exits with status 2 on a value that is not of the flag's type; the rest is
+    :func:`check_experiment_args`.
     """
-    args = build_experiment_parser(prog).parse_args(argv)
+    return check_experiment_args(build_parser().parse_args(["experiment", *argv]))
+
+
+def check_experiment_args(args: argparse.Namespace) -> argparse.Namespace:
+    """Check the experiment command's parsed flags, paths and memory, without loading torch.
+
+    Returns ``args`` with the counts filled in (``--quick``'s or the defaults), ``arms``
+    as a tuple, ``out`` the results file and ``explicit`` the count flags given. Raises
+    :class:`CLIError` (one line naming the flag) on bad input.
+    """
     explicit = [name for name in DEFAULT_COUNTS if getattr(args, name) is not None]
     if args.quick and explicit:
         given = ", ".join(f"--{name}" for name in explicit)

@@ -210,6 +210,12 @@ def _check_clearance(args, port_map) -> None:
                            f"--min-clearance {math.floor(room * 100) / 100:g} or less")
 
 
+#: The learner the command line trains without ``--learner``: Double DQN + PER (with ``--preset``'s settings).
+DEFAULT_LEARNER = "ddqn_per"
+#: The kind of checkpoint each learner writes (:meth:`DQN.save`, :meth:`PBT.save`).
+KINDS = {"portdock.learn.dqn": "a single learner", "portdock.learn.pbt": "a PBT population (--learner improved)"}
+
+
 class Task(NamedTuple):
     """What :func:`prepare` checked and built: everything a run needs but the learner."""
 
@@ -218,26 +224,43 @@ class Task(NamedTuple):
     config: object
     checkpoint: Path | None
     resume_state: dict | None
+    learner: str = DEFAULT_LEARNER
+    """the arm of :func:`portdock.learn.improved.train`: ``--learner``, or the checkpoint's kind on ``--resume``"""
+
+
+def _resumed_learner(args, state: dict, path: Path) -> str:
+    """The learner a checkpoint continues (a population is ``improved``), refused if ``--learner`` contradicts it."""
+    population = state["kind"] == "portdock.learn.pbt"
+    given = getattr(args, "learner", None)
+    if given is not None and (given == "improved") != population:
+        raise CLIError(f"--resume: --learner {given} contradicts the checkpoint {path}, {KINDS[state['kind']]}; "
+                       f"drop --learner to continue it, or start a new run in another --checkpoint-dir")
+    return "improved" if population else (given or DEFAULT_LEARNER)
 
 
 def _check_resume(args, env, cfg, path: Path) -> dict:
-    """Read the checkpoint and refuse flags that contradict it."""
+    """Read the checkpoint (a single learner's or a population's) and refuse flags that contradict it."""
+    from ..files import task_fingerprint
     from ..learn import checkpoint as ckpt
     from ..learn.config import DQNConfig
 
-    state = ckpt.load(path, kind="portdock.learn.dqn", task=ckpt.task_fingerprint(env.model), keys=DQN_CHECKPOINT_KEYS)
+    state = ckpt.load(path, kind=tuple(KINDS), task=task_fingerprint(env.model), keys=DQN_CHECKPOINT_KEYS)
     try:
         saved = DQNConfig.from_json(state["config"])
         seeds = [int(s) for s in state["seeds"].tolist()]
+        if state["kind"] == "portdock.learn.pbt":  # the members' seeds derive from the population's
+            seeds = [int(json.loads(state["pbt"])["seed"])]
         step = int(state["counters"][0])
     except Exception as err:  # written by another version, or edited
         raise CLIError(f"--resume: {path} holds a config or counters this version cannot read "
                        f"({type(err).__name__}: {err}); train afresh in another --checkpoint-dir") from None
+    _resumed_learner(args, state, path)
     fix = f"drop it to continue the run in {args.checkpoint_dir}, or start a new run in another --checkpoint-dir"
     if args.seed is not None and seeds != [args.seed]:
         raise CLIError(f"--resume: --seed {args.seed} contradicts the checkpoint, trained with seed "
                        f"{', '.join(map(str, seeds))}; {fix}")
     given = [f for f, v in (("--preset", args.preset), ("--config", getattr(args, "config", None)),
+                            ("--learner", getattr(args, "learner", None)),
                             ("--max-episode-steps", args.max_episode_steps)) if v is not None]
     if given:
         # the settings these flags give a new run (a preset or a config file sets them all)
@@ -286,7 +309,9 @@ def prepare(args) -> Task:
         raise CLIError(f"--wind/--expansion: {err}") from None
     path = args.checkpoint_dir / "agent.pt" if args.checkpoint_dir is not None else None
     state = _check_resume(args, env, cfg, path) if args.resume else None
-    return Task(pm, env, cfg, path, state)
+    learner = _resumed_learner(args, state, path) if state is not None else \
+        (getattr(args, "learner", None) or DEFAULT_LEARNER)
+    return Task(pm, env, cfg, path, state, learner)
 
 
 # -- 3. the expensive part ---------------------------------------------------------------

@@ -96,8 +96,10 @@ def check_file(path) -> Path:
     return path
 
 
-def load(path, kind: str, task: str | None = None, keys=()) -> dict:
+def load(path, kind, task: str | None = None, keys=()) -> dict:
     """Load a checkpoint safely and check that it is a ``kind`` checkpoint for ``task``.
+
+    ``kind`` is one kind (``"portdock.learn.dqn"``) or a tuple of the kinds accepted.
 
     ``keys`` are entries the checkpoint must hold (a file written by another version of
     the code, or edited, may lack some): a missing one is a :class:`CheckpointError`
@@ -113,9 +115,11 @@ def load(path, kind: str, task: str | None = None, keys=()) -> dict:
             f"{path} is not a readable checkpoint ({_reason(err)}); "
             f"it may be truncated, corrupt or not written by portdock — {_ADVICE}"
         ) from None
-    if not isinstance(state, dict) or state.get("kind") != kind:
+    kinds = (kind,) if isinstance(kind, str) else tuple(kind)
+    if not isinstance(state, dict) or state.get("kind") not in kinds:
         found = state.get("kind") if isinstance(state, dict) else type(state).__name__
-        raise CheckpointError(f"{path} holds a {found!r} checkpoint, not {kind!r}")
+        wanted = " or ".join(repr(k) for k in kinds)
+        raise CheckpointError(f"{path} holds a {found!r} checkpoint, not {wanted}")
     if task is not None and state.get("task") != task:
         raise CheckpointError(
             f"{path} was trained on another task (map, wind, expansion or rewards: fingerprint "
