@@ -1,4 +1,4 @@
-"""An interrupted command-line run: saved (beside ``plan``'s outputs when it has no checkpoint folder), with how to resume it.
+"""An interrupted command-line run: saved (beside ``plan``'s outputs without a checkpoint folder), and how to resume it.
 
 Part of :mod:`portdock.cli`. The signal guard, the interruption and the run record are
 the training entry point's (:mod:`portdock.learn.runs`); this module adds what only the

@@ -47,7 +47,7 @@ def draw_chart(ax, env, show_endpoints: bool = True):
 
 
 def draw_plan(ax, plan, reference=None, title: str | None = None):
-    """Draw ``plan`` (a :class:`portdock.voyages.Plan`) on ``ax``: :func:`draw_chart` of its task, then its nominal paths.
+    """Draw ``plan`` (a :class:`portdock.voyages.Plan`) on ``ax``: :func:`draw_chart` of its task, then its paths.
 
     ``reference`` (optional) are paths drawn first in yellow (e.g. the windless path); the
     plan's own paths are green. The title defaults to the wind, the depth and the exact
