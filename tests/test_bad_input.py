@@ -603,14 +603,14 @@ def test_ctrl_c_saves_the_run_and_says_how_to_resume(tmp_path):
 
 
 def test_ctrl_c_saves_a_population_and_resume_continues_it(tmp_path, capsys):
-    """``--learner improved`` (a PBT population) stops on SIGTERM and saves; ``--resume`` continues the
+    """``--learner improved`` (a PBT population) stops on Ctrl-C and saves; ``--resume`` continues the
     population (its lineage and generators), and a flag that contradicts the checkpoint is refused."""
     config = _write(tmp_path / "tiny.json", json.dumps(TINY))
     run = tmp_path / "run"
     proc = _cli("train", "--map", "training", "--learner", "improved", "--no-progress", "--steps", "5000000",
                 "--config", str(config), "--checkpoint-dir", str(run), "--checkpoint-every", "200", cwd=tmp_path)
     _wait_for(run / "agent.pt", proc)
-    proc.send_signal(signal.SIGTERM)
+    proc.send_signal(signal.SIGINT)
     out, err = proc.communicate(timeout=120)
     assert proc.returncode == 130, err
     assert "Traceback" not in err
