@@ -3,7 +3,7 @@
 - :func:`astar` (and :func:`dijkstra_costs`, its check): shortest paths on the expanded
   cost map, the classical planners the paper's introduction compares against.
 - :func:`value_iteration`: optimal values and policy of the windy MDP from its exact
-  model (:class:`portdock.model.PortModel`).
+  model (:class:`portdock.world.model.PortModel`).
 - :func:`evaluate_policy` and :func:`policy_statistics`: the exact expected return,
   success and collision probability of any policy under the time limit, with no sampling
   noise. Every learned policy in the book is scored with them.
