@@ -60,3 +60,19 @@ if ENV_ID not in _gym.registry:
         entry_point="portdock.world.env:PortDockingEnv",
         max_episode_steps=DEFAULT_MAX_EPISODE_STEPS,
     )
+
+#: the first module names of the package and where each concept lives now (an error names it)
+_MOVED = {"checkpoint": "portdock.learn.checkpoint", "dqn": "portdock.learn.dqn", "env": "portdock.world.env",
+          "evaluation": "portdock.exact.evaluation", "expansion": "portdock.world.expansion",
+          "imaging": "portdock.world.imaging", "improved": "portdock.learn.improved", "maps": "portdock.world",
+          "model": "portdock.world.model", "networks": "portdock.learn.networks", "pbt": "portdock.learn.pbt",
+          "planning": "portdock.exact", "qlearning": "portdock.learn.qlearning", "replay": "portdock.learn.replay",
+          "routes": "portdock.route", "schedules": "portdock.learn.schedules", "stacked_replay": "portdock.learn.replay",
+          "vector": "portdock.world.vector", "wind": "portdock.world.wind", "cache": "portdock.learn.cache"}
+
+
+def __getattr__(name):
+    if name in _MOVED:
+        raise AttributeError(f"portdock.{name} is gone: its names live in {_MOVED[name]} "
+                             f"(e.g. from {_MOVED[name]} import ...)")
+    raise AttributeError(f"module 'portdock' has no attribute {name!r}")
