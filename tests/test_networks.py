@@ -14,6 +14,7 @@ side is within that bound of the exact result, so the two are within twice of ea
 import dataclasses
 
 import numpy as np
+import pytest
 import torch
 import torch.nn.functional as F
 
@@ -267,3 +268,103 @@ def test_td_targets_from_the_target_network_match_its_table():
         assert_within(evaluated, tabulated, bound if double else
                       cfg_gamma(agent) * forward_tolerance(agent.target, s.next_obs).max(-1), "TD targets")
         assert not np.allclose(agent.target_net.q_values(s.next_obs), agent.net.q_values(s.next_obs))
+
+
+# -- the table network and plain SGD ---------------------------------------------------
+def _table(members=2, n_states=30):
+    return StackedQNetwork(np.zeros((n_states, 5), np.float32), seeds=list(range(members)), hidden=(), table=True)
+
+
+def test_table_network_is_a_one_hot_linear_layer_without_bias():
+    net = _table()
+    assert net.features.shape == (30, 0)  # no feature table is kept
+    w = net.layers[0].weight.detach().numpy()  # (M, S, A)
+    assert w.shape == (2, 30, 4) and np.all(np.abs(w) <= 1 / np.sqrt(30))
+    assert np.all(net.layers[0].bias.detach().numpy() == 0)
+    states = np.array([[0, 3, 3, 29], [5, 5, 1, 0]])
+    one_hot = np.eye(30, dtype=np.float32)[states]  # (M, B, S)
+    np.testing.assert_array_equal(NumpyQNetwork(net).q_values(states), np.matmul(one_hot, w))  # one term each
+    np.testing.assert_array_equal(net.all_q_values(), w)
+
+
+def test_table_backward_is_the_scatter_add_of_the_row_gradients():
+    net = _table()
+    states = np.array([[0, 3, 3, 29, 7], [5, 5, 1, 0, 2]])  # a repeated state adds its rows
+    grad_q = np.arange(2 * 4 * 4, dtype=np.float32).reshape(2, 4, 4)  # the 5th column takes no part
+    grads = [np.full(p.shape, np.nan, np.float32) for p in net.parameters()]
+    numpy_net = NumpyQNetwork(net)
+    numpy_net.backward(numpy_net.forward(states), grad_q, grads)
+    want = np.zeros((2, 30, 4), np.float32)
+    for m in range(2):
+        for j in range(4):
+            want[m, states[m, j]] += grad_q[m, j]
+    np.testing.assert_array_equal(grads[0], want)  # sums of at most two small integers: exact
+    np.testing.assert_array_equal(grads[1], 0)  # the bias is never trained
+
+
+def test_table_network_refuses_hidden_layers():
+    from portdock.learn.config import DQNConfig
+    with pytest.raises(ValueError, match="no hidden layers"):
+        StackedQNetwork(np.zeros((4, 1), np.float32), seeds=[0], hidden=(8,), table=True)
+    with pytest.raises(ValueError, match="hidden=\\(\\)"):
+        DQNConfig(network="table")
+    with pytest.raises(ValueError, match="network must be one of"):
+        DQNConfig(network="cnn")
+    with pytest.raises(ValueError, match="optimizer must be one of"):
+        DQNConfig(optimizer="rmsprop")
+
+
+def test_stacked_sgd_is_torch_sgd_with_a_rate_per_member():
+    from portdock.learn.optimizer import StackedSGD, make_optimizer
+
+    rates = [0.5, 0.1, 0.0]  # a rate of 0 leaves its member where it is
+    net = _network(members=3, hidden=(6,))
+    refs = [[p[m].detach().clone().requires_grad_(True) for p in net.parameters()] for m in range(3)]
+    torch_opts = [torch.optim.SGD(refs[m], lr=rates[m]) for m in range(3)]
+    ours = make_optimizer("sgd", net.parameters(), rates)
+    assert isinstance(ours, StackedSGD)
+    start = [p[2].detach().clone() for p in net.parameters()]
+    gen = torch.Generator().manual_seed(0)
+    for _ in range(4):
+        grads = [torch.randn(p.shape, generator=gen) for p in net.parameters()]
+        for p, g in zip(net.parameters(), grads):
+            p.grad = g.clone()
+        ours.step()
+        for m in range(3):
+            for r, g in zip(refs[m], grads):
+                r.grad = g[m].clone()
+            torch_opts[m].step()
+    for m in range(3):  # one product and one subtraction per step, rounded the same way on both sides
+        for p, r in zip(net.parameters(), refs[m]):
+            w = r.detach().numpy()
+            assert_within(p[m].detach().numpy(), w, 4 * 2 * U * (np.abs(w) + 4 * rates[m] * 5), "SGD")
+    for p, s in zip(net.parameters(), start):
+        np.testing.assert_array_equal(p[2].detach(), s)
+    assert ours.state_dict()["step_count"].tolist() == [4, 4, 4]
+    ours.copy_member(0, 2)
+    assert ours.lr.tolist() == [0.5, pytest.approx(0.1), 0.5]
+
+
+def test_make_optimizer_refuses_an_unknown_name():
+    from portdock.learn.optimizer import make_optimizer
+    with pytest.raises(ValueError, match="unknown optimizer 'lbfgs'; choose adam or sgd"):
+        make_optimizer("lbfgs", _network().parameters(), 1e-3)
+
+
+def test_sgd_on_the_table_moves_a_sampled_value_the_share_alpha_to_its_target():
+    """With lr = α B and the squared error, one step is eq. (1)'s ``Q += α (y - Q)``; other states stay."""
+    from portdock.learn.optimizer import make_optimizer
+
+    B, alpha = 4, 0.25
+    net = _table(members=1, n_states=10)
+    opt = make_optimizer("sgd", net.parameters(), alpha * B)
+    numpy_net, grads = NumpyQNetwork(net), opt.numpy_grads()
+    before = net.all_q_values()[0].copy()
+    states = np.array([[1, 2, 3, 4]])
+    y = np.full((1, B, 4), 2.0, np.float32)
+    out = numpy_net.forward(states)
+    numpy_net.backward(out, ((out[-1] - y) / B).astype(np.float32), grads)
+    opt.step()
+    after = net.all_q_values()[0]
+    np.testing.assert_allclose(after[1:5], before[1:5] + alpha * (2.0 - before[1:5]), rtol=0, atol=1e-6)
+    np.testing.assert_array_equal(after[[0, 5, 6, 7, 8, 9]], before[[0, 5, 6, 7, 8, 9]])

@@ -21,13 +21,20 @@ from ..validate import check_fields
 from .schedules import EPSILONS, epsilon_checks, epsilon_schedule
 from .targets import TARGETS
 
-__all__ = ["DQNConfig", "POTENTIALS", "FEATURES"]
+__all__ = ["DQNConfig", "POTENTIALS", "FEATURES", "NETWORKS", "OPTIMIZERS"]
 
 #: The shaping potentials :class:`DQNConfig` knows (its ``potential`` field).
 POTENTIALS = ("distance", "chart", "chart_q")
 
 #: The state features (the ε schedules, :data:`EPSILONS`, are shared with tabular Q-learning).
 FEATURES = ("fourier", "local", "coords", "onehot")
+
+#: The Q-networks: "mlp", the stacked MLP over the state features; "table", one learned value
+#: per state and action (:class:`portdock.learn.networks.StackedQNetwork` with ``table=True``).
+NETWORKS = ("mlp", "table")
+
+#: The optimizers (:data:`portdock.learn.optimizer.OPTIMIZERS`).
+OPTIMIZERS = ("adam", "sgd")
 
 #: Integer fields and the least value each may take.
 _INTEGERS = {"batch_size": 1, "buffer_size": 1, "total_steps": 1, "n_envs": 1, "eval_every": 1,
@@ -108,6 +115,13 @@ class DQNConfig:
     """env steps per learner before the first gradient step"""
     updates_per_iteration: int = 1
     """gradient steps after each step of the ``n_envs`` episodes"""
+    network: str = "mlp"
+    """the Q-network (:data:`NETWORKS`): "mlp", the MLP over ``features`` with ``hidden``
+    layers; "table", one learned value per state and action (no features, ``hidden=()``)"""
+    optimizer: str = "adam"
+    """the optimizer (:data:`OPTIMIZERS`): "adam", or "sgd", plain gradient descent, which on
+    the table network with ``learning_rate = α * batch_size`` moves a sampled value the
+    share α of the way to its target, as eq. (1)"""
     hidden: tuple[int, ...] = (256, 256)
     """hidden layer widths of the MLP"""
     features: str = "fourier"
@@ -128,7 +142,8 @@ class DQNConfig:
     def __post_init__(self):
         if isinstance(self.hidden, list):  # accept a list (JSON, a --config file), store a tuple
             object.__setattr__(self, "hidden", tuple(self.hidden))
-        for name, allowed in (("target", tuple(TARGETS)), ("potential", POTENTIALS), ("features", FEATURES)):
+        for name, allowed in (("target", tuple(TARGETS)), ("potential", POTENTIALS), ("features", FEATURES),
+                              ("network", NETWORKS), ("optimizer", OPTIMIZERS)):
             if getattr(self, name) not in allowed:
                 raise ValueError(f"{name} must be one of {', '.join(map(repr, allowed))}, got {getattr(self, name)!r}")
         if self.epsilon not in EPSILONS:
@@ -138,6 +153,9 @@ class DQNConfig:
         if not (isinstance(self.hidden, tuple) and all(
                 isinstance(h, (int, np.integer)) and not isinstance(h, bool) and h >= 1 for h in self.hidden)):
             raise ValueError(f"hidden must be a tuple of positive layer widths such as (64, 64), got {self.hidden!r}")
+        if self.network == "table" and self.hidden:
+            raise ValueError(f"the table network has no hidden layers: give hidden=() with network='table', "
+                             f"got hidden={self.hidden!r}")
         for holds, message in self._range_checks():
             if not holds:
                 raise ValueError(message)

@@ -3,7 +3,7 @@
 One :class:`DQN` object trains ``M`` independent learners (one per seed, or one per
 Population Based Training member): their environments are one
 :class:`portdock.BatchedPortEnv`, their networks one :class:`StackedQNetwork` (with one
-:class:`StackedAdam`), their replay memories one
+stacked optimizer, :mod:`portdock.learn.optimizer`), their replay memories one
 :class:`portdock.learn.prioritized.PrioritizedReplayBuffer` with a member axis, so a step of every
 learner is one batched call of each. Each learner still has its own weights, memory and
 random streams, and its history does not depend on which other learners are stacked
@@ -40,7 +40,7 @@ from . import loop, state
 from .config import DQNConfig
 from .learner import Learner
 from .networks import NumpyQNetwork, StackedQNetwork, state_features
-from .optimizer import StackedAdam, flush_denormals
+from .optimizer import flush_denormals, make_optimizer
 from .prioritized import PrioritizedReplayBuffer
 from .replay import ReplayBuffer
 from .shaping import shaping_terms
@@ -102,7 +102,9 @@ class DQN(Learner):
     def _build_networks(self, model, learning_rates) -> None:
         """The online and target networks, their optimizer and the numpy views training computes on."""
         cfg, M = self.config, self.members
-        self.online = StackedQNetwork(state_features(model, cfg.features), self.seeds, cfg.hidden)
+        table = cfg.network == "table"
+        features = np.zeros((model.n_states, 0), np.float32) if table else state_features(model, cfg.features)
+        self.online = StackedQNetwork(features, self.seeds, cfg.hidden, table=table)
         self.target = copy.deepcopy(self.online)
         # the target net is frozen between copies (line 15): on small state spaces its values at
         # every state are one table per copy, cheaper than evaluating it on every minibatch
@@ -114,7 +116,7 @@ class DQN(Learner):
             if lr.numel() != M or not bool(torch.all(torch.isfinite(lr) & (lr > 0))):
                 raise ValueError(f"learning_rates must be {M} positive numbers, one per seed, got "
                                  f"{lr.tolist()}")
-        self.optimizer = StackedAdam(self.online.parameters(), lr)
+        self.optimizer = make_optimizer(cfg.optimizer, self.online.parameters(), lr)
         # the training loop's arithmetic in numpy, on the same memory as the torch modules
         # (made after the optimizer, whose flat tensor now holds the online weights)
         self.net, self.target_net = NumpyQNetwork(self.online), NumpyQNetwork(self.target)

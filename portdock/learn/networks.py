@@ -13,6 +13,13 @@ The input of a state is a fixed feature vector looked up from a table
 resolve single cells of the grid, and the 5 x 5 window of obstacles and penalties around
 it.
 
+The *table network* (``table=True``, ``DQNConfig(network="table")``) has one learned value
+per state and action and nothing else: one-hot features straight into the output layer,
+without the bias every state would share, computed by looking its rows up. It is the one
+network in the book that can be fitted to the marina's exact answer closely enough for its
+greedy policy to dock (chapter 3 shows the regressions); it learns nothing about one cell
+from another.
+
 The network is computed in one place: :class:`NumpyQNetwork` is the stacked MLP's forward
 pass and its backward pass written out in numpy, on the same memory as the torch
 parameters, and everything that needs Q-values (acting, the TD targets, the target
@@ -92,14 +99,28 @@ class StackedQNetwork(nn.Module):
     network and step with :class:`StackedAdam`; its Q-values are computed by
     :class:`NumpyQNetwork`: :meth:`q_values` of integer states ``(M, B)`` are
     ``(M, B, n_actions)``, member ``m`` evaluating its own row of states.
+
+    With ``table=True`` it is the table network: ``features`` is only read for its number of
+    states (the buffer kept is ``(S, 0)``, no memory), the one layer maps a state's one-hot
+    vector to its ``n_actions`` values (``weight`` ``(M, S, n_actions)``, started in
+    ``+-1/sqrt(S)``, near 0) and its bias is 0 and never trained, so visiting one state
+    moves no other state's values. ``hidden`` must then be empty.
     """
 
-    def __init__(self, features: np.ndarray, seeds: list[int], hidden=(256, 256), n_actions: int = 4):
+    def __init__(self, features: np.ndarray, seeds: list[int], hidden=(256, 256), n_actions: int = 4,
+                 table: bool = False):
         super().__init__()
-        self.register_buffer("features", torch.as_tensor(features, dtype=torch.float32))
+        features = torch.as_tensor(features, dtype=torch.float32)
+        if table and tuple(hidden):
+            raise ValueError(f"the table network has no hidden layers; got hidden={tuple(hidden)}")
+        self.table = bool(table)
+        self.register_buffer("features", features[:, :0].contiguous() if table else features)
         gens = [torch.Generator().manual_seed(int(s)) for s in seeds]
-        sizes = [self.features.shape[1], *hidden, n_actions]
+        sizes = [features.shape[0] if table else features.shape[1], *hidden, n_actions]
         self.layers = nn.ModuleList(StackedLinear(gens, a, b) for a, b in zip(sizes[:-1], sizes[1:]))
+        if table:
+            with torch.no_grad():
+                self.layers[0].bias.zero_()
         self.members = len(seeds)
 
     def q_values(self, states: np.ndarray) -> np.ndarray:
@@ -129,6 +150,8 @@ class NumpyQNetwork:
         self.features = net.features.numpy()
         self.weights = [layer.weight.detach().numpy() for layer in net.layers]  # (M, in, out) views
         self.biases = [layer.bias.detach().numpy() for layer in net.layers]  # (M, 1, out) views
+        self.table = net.table
+        self._rows = np.arange(self.weights[0].shape[0])[:, None]
 
     def forward(self, states: np.ndarray) -> list[np.ndarray]:
         """Every layer's output for integer states ``(M, B)``: ``[x, h_1, ..., q]``.
@@ -137,6 +160,8 @@ class NumpyQNetwork:
         layers and the last entry the Q-values ``(M, B, n_actions)``; :meth:`backward`
         needs them all.
         """
+        if self.table:  # q = W[s], what one_hot(s) @ W computes
+            return [states, self.weights[0][self._rows, states]]
         x = self.features[states]
         outputs = [x]
         last = len(self.weights) - 1
@@ -159,13 +184,20 @@ class NumpyQNetwork:
         Q-values of its first ``B = grad_q.shape[1]`` rows (later rows, such as the
         successor states of a TD target, take no part), and ``grads`` arrays shaped like
         the parameters, in :meth:`StackedQNetwork.parameters` order ``[W_1, b_1, W_2,
-        ...]`` (:meth:`StackedAdam.numpy_grads`). Going down from the output, with
+        ...]`` (:meth:`StackedAdam.numpy_grads`). For the table network
+        ``outputs[0]`` are the states and the gradient by ``W[s]`` is the sum of the rows'
+        gradients at ``s``. Going down from the output, with
         ``d`` the gradient by layer ``k``'s pre-activation:
         ``dL/dW_k = h_{k-1}^T d``, ``dL/db_k = sum_rows d`` and the layer below gets
         ``d W_k^T``, times ``relu'``, which is 1 where ``h_{k-1} > 0`` and 0 elsewhere.
         """
         rows = grad_q.shape[1]
         d = grad_q
+        if self.table:  # dL/dW[s] is the sum of d over the rows at s (a scatter-add); the bias stays 0
+            grads[0][...] = 0.0
+            np.add.at(grads[0], (self._rows, outputs[0][:, :rows]), d)
+            grads[1][...] = 0.0
+            return
         for k in range(len(self.weights) - 1, -1, -1):
             h = outputs[k][:, :rows]  # this layer's input
             np.matmul(h.transpose(0, 2, 1), d, out=grads[2 * k])  # dL/dW_k
