@@ -39,7 +39,7 @@ LEARNING_MODULES = ("learn/config", "learn/presets", "learn/shaping", "learn/sta
                     "learn/state", "learn/pbt", "learn/improved", "learn/schedules", "learn/networks",
                     "learn/optimizer", "learn/replay", "learn/prioritized", "learn/sumtree", "world/model", "world/wind", "world/expansion", "world/vector",
                     "world/env", "exact/paths", "exact/values", "exact/cost", "exact/evaluation", "stats/runs",
-                    "stats/arms", "results")
+                    "stats/arms", "stats/population", "results")
 
 _PACKAGE = Path(__file__).resolve().parent
 

@@ -207,3 +207,186 @@ def test_rank_test_of_one_run_per_arm_cannot_reject():
     assert t.exact and t.p_value == 1.0 and t.prob_improvement.value == 0.0
     assert "no outcome of 1 seed is significant" in stats.compare([1.0], [2.0], "A", "B").text
     assert "at 3 populations" in stats.compare([1.0, 2, 3], [2.0, 3, 4], "A", "B", unit="population").text
+
+
+# ---------------------------------------------------------------- late scores, profiles, families, populations
+
+def _scored(worst, success=1.0, starts=2):
+    """A history from each evaluation's worst-start score (the other starts score 1) and one success level."""
+    n = len(worst)
+    scores = [[w] + [1.0] * (starts - 1) for w in worst]
+    return {"eval/step": [1000 * (i + 1) for i in range(n)], "eval/updates": [10 * (i + 1) for i in range(n)],
+            "eval/seconds": [0.5 * (i + 1) for i in range(n)], "eval/score": scores,
+            "eval/success": [[success] * starts for _ in range(n)],
+            "eval/near_optimal": [bool(w >= 0.98 and success >= 0.99) for w in worst]}
+
+
+def _one_line_error(excinfo):
+    assert "\n" not in str(excinfo.value)
+
+
+def test_late_score_is_the_mean_worst_start_score_of_the_last_evaluations():
+    h = _history([False] * 5, scores=[[0.2, 0.9], [0.4, 0.3], [0.6, 0.7], [0.9, 0.8], [1.0, 1.0]])
+    assert stats.worst_start_scores(h).tolist() == [0.2, 0.3, 0.6, 0.8, 1.0]
+    assert stats.late_score(h, last=2) == pytest.approx(0.9)  # (0.8 + 1.0) / 2
+    assert stats.late_score(h, last=5) == pytest.approx(0.58)  # (0.2 + 0.3 + 0.6 + 0.8 + 1.0) / 5
+    with pytest.raises(ValueError, match="needs at least 6; the history has 5") as e:
+        stats.late_score(h, last=6)
+    _one_line_error(e)
+    with pytest.raises(ValueError, match="last must be a positive integer"):
+        stats.late_score(h, last=0)
+    assert stats.final_range([h, _scored([0.5, 0.4])]) == pytest.approx(0.6)  # final worst starts 1.0 and 0.4
+    assert stats.final_range(h) == 0.0
+
+
+def test_performance_profile_is_the_share_of_runs_above_each_threshold():
+    scores = [0.5, 0.9, 0.95, 1.0]
+    # strictly above: 0.9 is not above 0.9, and nothing is above 1
+    assert stats.performance_profile(scores, [0.0, 0.9, 0.97, 1.0]).tolist() == [1.0, 0.5, 0.25, 0.0]
+    assert stats.performance_profile(scores, 0.92).tolist() == [0.5]
+    runs_by_task = np.array([[0.1, 0.9], [0.6, 0.95]])  # (runs, tasks): 3 of the 4 entries above 0.5
+    assert stats.performance_profile(runs_by_task, [0.5]).tolist() == [0.75]
+    p = stats.performance_profile_ci(np.array([0.5, 0.9, 0.95, 1.0, 0.3, 0.99]), [0.0, 0.9, 0.97, 1.0])
+    assert p.share == pytest.approx([1.0, 0.5, 1 / 3, 0.0])
+    assert (p.low[0], p.high[0]) == (1.0, 1.0) and (p.low[-1], p.high[-1]) == (0.0, 0.0)  # nothing to resample
+    assert np.all(p.low <= p.share) and np.all(p.share <= p.high)
+    assert np.all(np.diff(p.low) <= 0) and np.all(np.diff(p.high) <= 0)  # one set of resamples for every tau
+    again = stats.performance_profile_ci(np.array([0.5, 0.9, 0.95, 1.0, 0.3, 0.99]), [0.0, 0.9, 0.97, 1.0])
+    assert np.array_equal(again.low, p.low) and np.array_equal(again.high, p.high)
+    with pytest.raises(ValueError, match="nan") as e:
+        stats.performance_profile([0.5, np.nan], [0.5])
+    _one_line_error(e)
+    with pytest.raises(ValueError, match="single number"):
+        stats.performance_profile(0.5, [0.5])
+
+
+def test_holm_adjusts_a_textbook_family():
+    assert stats.holm([0.01, 0.04, 0.03, 0.005]) == pytest.approx([0.03, 0.06, 0.06, 0.02])
+    assert stats.holm([0.5, 0.6]).tolist() == [1.0, 1.0]  # capped at 1: 2 * 0.5, then max(1, 0.6)
+    assert stats.holm([0.02]).tolist() == [0.02] and stats.holm([]).size == 0
+    p = np.random.default_rng(3).uniform(size=12)
+    adjusted = stats.holm(p)
+    order = np.argsort(p)
+    assert np.all(np.diff(adjusted[order]) >= 0) and np.all(adjusted >= p) and np.all(adjusted <= 1)
+    with pytest.raises(ValueError, match=r"in \[0, 1\]") as e:
+        stats.holm([0.2, 1.5])
+    _one_line_error(e)
+
+
+def test_corrected_verdicts_say_which_verdicts_survive_the_family():
+    # exact 5 against 5: complete separation p = 2/252; one pair swapped (U = 23) p = 8/252
+    a = stats.compare(np.arange(6.0, 11), np.arange(1.0, 6), "A", "B", "score")
+    b = stats.compare([5.0, 6, 8, 9, 10], [1.0, 2, 3, 4, 7], "C", "D", "score")
+    c = stats.compare([1.0, 2, 3, 4, 5], [1.5, 2.5, 3.5, 4.5, 5.5], "E", "F", "score")
+    assert (a.test.p_value, b.test.p_value) == (pytest.approx(2 / 252), pytest.approx(8 / 252))
+    assert a.distinguishable and b.distinguishable and not c.distinguishable
+    ca, cb, cc = stats.corrected_verdicts([a, b, c], family="ablations")
+    # Holm over 3: 3 * 2/252 = 6/252, then max(6/252, 2 * 8/252) = 16/252
+    assert ca.adjusted_p == pytest.approx(6 / 252) and cb.adjusted_p == pytest.approx(16 / 252)
+    assert cc.adjusted_p == pytest.approx(c.test.p_value)
+    assert (ca.distinguishable, ca.better) == (True, "A") and (cb.distinguishable, cb.better) == (False, None)
+    assert ca.family_size == 3 and ca.family == "ablations" and ca.verdict is a
+    assert ca.correction == "Holm-corrected over a family of 3 comparisons (ablations)"
+    assert "Holm-corrected over a family of 3 comparisons (ablations): p = 0.0238, still significant" in ca.text
+    assert cb.text.startswith("not distinguishable once Holm-corrected") and b.text in cb.text
+    by_name = stats.corrected_verdicts({"first": a, "third": c})
+    assert list(by_name) == ["first", "third"] and by_name["first"].adjusted_p == pytest.approx(4 / 252)
+    assert by_name["first"].correction == "Holm-corrected over a family of 2 comparisons"
+    with pytest.raises(ValueError, match="another alpha") as e:
+        stats.corrected_verdicts([b], alpha=0.01)  # b said distinguishable at 0.05
+    _one_line_error(e)
+
+
+def _sweep_arms():
+    # A: both runs sit at 0.95 from the start (count at 3000 below 0.95, never above);
+    # B and C: one run jumps to 0.99 at the 3rd evaluation (counts at 5000 at every threshold), one never
+    a = [_scored([0.95] * 6), _scored([0.95] * 6)]
+    b = [_scored([0.5, 0.5, 0.99, 0.99, 0.99, 0.99]), _scored([0.5] * 6)]
+    return {"A": a, "B": b, "C": [dict(h) for h in b]}
+
+
+def test_threshold_sweep_finds_a_ranking_that_flips_with_the_threshold():
+    s = stats.threshold_sweep(_sweep_arms())
+    assert s.score_thresholds == (0.90, 0.92, 0.94, 0.96, 0.98) and s.success_thresholds == (0.99,) * 5
+    assert s.runs == {"A": 2, "B": 2, "C": 2}
+    assert s.counted == {"A": (2, 2, 2, 0, 0), "B": (1, 1, 1, 1, 1), "C": (1, 1, 1, 1, 1)}
+    assert s.median_steps["A"] == (3000.0, 3000.0, 3000.0, np.inf, np.inf)
+    assert s.median_steps["B"] == (np.inf,) * 5  # (5000 + inf) / 2: half the runs never count
+    assert s.ranking[0] == (("A",), ("B", "C")) and s.ranking[-1] == (("B", "C"), ("A",))
+    assert s.ranking_text(-1) == "B = C > A"
+    assert not s.same_ranking and s.flips == (("A", "B"), ("A", "C"))
+    assert "A and B; A and C swap places" in s.summary()
+    assert "score >= 0.98, success >= 0.99: A 0/2 (not reached), B 1/2 (not reached)" in str(s)
+    import json
+    record = json.loads(json.dumps(s.to_json()))
+    assert record["counted"]["A"] == [2, 2, 2, 0, 0] and record["ranking"][0] == [["A"], ["B", "C"]]
+    assert record["same_ranking"] is False and record["flips"] == [["A", "B"], ["A", "C"]]
+
+
+def test_threshold_sweep_finds_a_ranking_that_holds_and_reproduces_the_recorded_flags():
+    arms = _sweep_arms()
+    s = stats.threshold_sweep(arms, (0.90, 0.92, 0.94))
+    assert s.same_ranking and s.flips == () and s.counted["A"] == (2, 2, 2)
+    assert s.summary() == "the ranking by runs that count is the same at score thresholds 0.9, 0.92, 0.94: A > B = C"
+    # at 0.98 and 0.99 the recomputed flags are the recorded ones
+    at = stats.threshold_sweep(arms, [0.98])
+    for arm, hs in arms.items():
+        steps, reached = stats.steps_to_threshold(hs)
+        assert at.counted[arm] == (int(reached.sum()),) and at.median_steps[arm] == (stats.censored_median(steps),)
+    # a common budget of 4000 steps censors B's run that counts at 5000
+    assert stats.threshold_sweep(arms, [0.98], budget=4000).counted["B"] == (0,)
+
+
+def test_threshold_sweep_matches_each_score_threshold_with_its_success_threshold():
+    arms = {"docks": [_scored([0.99] * 4, success=1.0)], "drifts": [_scored([0.99] * 4, success=0.985)]}
+    assert stats.threshold_sweep(arms, [0.98]).counted == {"docks": (1,), "drifts": (0,)}
+    assert stats.threshold_sweep(arms, [0.98], 0.98).counted == {"docks": (1,), "drifts": (1,)}
+    s = stats.threshold_sweep(arms, [0.90, 0.98], [0.98, 0.99])
+    assert s.counted == {"docks": (1, 1), "drifts": (1, 0)} and s.same_ranking is False and s.flips == ()
+    assert "changes only by ties" in s.summary()
+    per_start = stats.threshold_sweep(arms, [0.98], [[0.99, 0.98]])  # the second start's threshold is 0.98
+    assert per_start.counted["drifts"] == (0,)
+    with pytest.raises(ValueError, match=r"one entry per score threshold \(2\), got 3") as e:
+        stats.threshold_sweep(arms, [0.90, 0.98], [0.98, 0.99, 0.99])
+    _one_line_error(e)
+    with pytest.raises(ValueError, match="every arm needs at least one run"):
+        stats.threshold_sweep({"docks": [], "drifts": arms["drifts"]})
+
+
+def test_population_summary_picks_the_best_member_by_late_score_then_by_the_earlier_count():
+    members = [_scored([0.5] * 10),  # late 0.5, never counts
+               _scored([0.9] * 2 + [0.99] * 8),  # late 0.99, counts at the 5th evaluation (5000)
+               _scored([0.99] * 10)]  # late 0.99 as well, counts at 3000: the tie goes to it
+    s = stats.population_summary(members)
+    assert (s.members, s.best, s.best_steps, s.first_steps) == (3, 2, 3000.0, 3000.0)
+    assert s.best_score == pytest.approx(0.99) and s.median_score == pytest.approx(0.99)
+    assert s.median_steps == 5000.0 and s.steps == (np.inf, 5000.0, 3000.0)
+    assert s.worst_score == pytest.approx(0.5) and s.spread == pytest.approx(0.49)
+    # a higher late score wins over an earlier count: this member counts only at 8000
+    late = _scored([0.5] * 5 + [0.995] * 5)
+    s = stats.population_summary(members + [late], last=4)
+    assert s.best == 3 and s.best_score == pytest.approx(0.995) and s.best_steps == 8000.0
+    assert s.first_steps == 3000.0
+    with pytest.raises(ValueError, match="needs at least 8; the history has 4") as e:
+        stats.population_summary([_scored([0.99] * 4)])
+    _one_line_error(e)
+    with pytest.raises(ValueError, match="non-empty list"):
+        stats.population_summary(members[0])
+
+
+def test_the_best_of_k_independent_seeds_groups_consecutive_seeds():
+    assert stats.seed_groups(range(6), 2) == [[0, 1], [2, 3], [4, 5]]
+    assert stats.best_of([1.0, 5.0, 2.0, 3.0, 3.0, 0.0], 3).tolist() == [5.0, 3.0]
+    inf = np.inf
+    assert stats.best_of([4000.0, inf, inf, inf], 2, higher_is_better=False).tolist() == [4000.0, inf]
+    with pytest.raises(ValueError, match="5 seeds do not divide into groups of 3") as e:
+        stats.best_of([1.0, 2.0, 3.0, 4.0, 5.0], 3)
+    _one_line_error(e)
+    with pytest.raises(ValueError, match="k must be a positive integer"):
+        stats.seed_groups([1, 2], 0)
+    seeds = [_scored([0.5] * 8), _scored([0.99] * 8), _scored([0.6] * 8), _scored([0.7] * 8)]
+    groups = stats.seed_group_summaries(seeds, 2)
+    assert [g.best for g in groups] == [1, 1] and [g.best_steps for g in groups] == [3000.0, inf]
+    assert groups[0] == stats.population_summary(seeds[:2])
+    assert [g.best_score for g in groups] == pytest.approx(
+        stats.best_of([stats.late_score(h) for h in seeds], 2).tolist())

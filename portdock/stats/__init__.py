@@ -24,7 +24,18 @@ two censored runs of one budget as tied.
 - :func:`min_p_value`, :func:`rank_test_power` and :func:`detectable_improvement` say
   what ``n`` seeds can detect, and :func:`compare` turns all of it into one verdict sentence with effect size,
   interval and p-value ("not distinguishable at n seeds" where the test cannot tell).
-- :func:`stability` measures what happens *after* a run first counts.
+- :func:`stability` measures what happens *after* a run first counts; :func:`late_score`
+  is a run's mean worst-start score over its last evaluations (:func:`worst_start_scores`),
+  :func:`final_range` the spread between runs at their final evaluation, and
+  :func:`performance_profile` (with :func:`performance_profile_ci`) the share of runs
+  scoring above each threshold, Agarwal et al.'s run-score distribution.
+- :func:`holm` adjusts a family of p-values (Holm, 1979) and :func:`corrected_verdicts`
+  restates :func:`compare`'s verdicts after it ("Holm-corrected over a family of 5
+  comparisons"); :func:`threshold_sweep` redraws the near-optimal threshold and says
+  whether the arms' ranking survives it.
+- A population is one sample, never its members pooled: :func:`population_summary` (its
+  best member by late score, median, spread), and at equal total env steps the best of
+  ``k`` independent seeds (:func:`seed_groups`, :func:`best_of`, :func:`seed_group_summaries`).
 
 **Why Mann-Whitney with censored runs tied at the budget.** All runs of a comparison share
 one budget, so every censoring happens at one time, after every observed one. Gehan's
@@ -36,20 +47,30 @@ late do not follow. The p-value comes from permuting the arms' labels (exact whe
 permutations are few, as for 5 against 5 seeds), so it stays valid with many ties, where
 the normal approximation does not.
 
-The module is a package: :mod:`portdock.stats.runs` (runs over seeds, censoring, intervals) and
-:mod:`portdock.stats.arms` (two arms, power, verdicts); every name is importable from here.
+The module is a package: :mod:`portdock.stats.runs` (runs over seeds, censoring, intervals,
+late scores, profiles), :mod:`portdock.stats.arms` (arms compared, power, verdicts, Holm's
+correction, the threshold sweep) and :mod:`portdock.stats.population` (a population as the
+unit); every name is importable from here.
 
 Introduced in chapter 8, *The improved learner on the marina*; used by every learner's chapter
 and the benchmarks.
 """
 
-from .arms import (RankTest, Verdict, compare, detectable_improvement, min_p_value, probability_of_improvement,
-                      probability_of_improvement_ci, rank_test, rank_test_power, reached_p_value)
-from .runs import (Interval, Stability, bootstrap_ci, censor, censored_median, counted_fraction, iqm, iqm_ci,
-                   median_band, median_ci, stability, steps_to_threshold, stratified_bootstrap_ci)
+from .arms import (CorrectedVerdict, RankTest, ThresholdSweep, Verdict, compare, corrected_verdicts,
+                   detectable_improvement, holm, min_p_value, probability_of_improvement,
+                   probability_of_improvement_ci, rank_test, rank_test_power, reached_p_value, threshold_sweep)
+from .population import PopulationSummary, best_of, population_summary, seed_group_summaries, seed_groups
+from .runs import (Interval, Profile, Stability, bootstrap_ci, censor, censored_median, counted_fraction,
+                   final_range, iqm, iqm_ci, late_score, median_band, median_ci, performance_profile,
+                   performance_profile_ci, stability, steps_to_threshold, stratified_bootstrap_ci,
+                   worst_start_scores)
 
 __all__ = ["steps_to_threshold", "counted_fraction", "censor", "censored_median", "iqm",
            "bootstrap_ci", "stratified_bootstrap_ci", "median_ci", "iqm_ci", "median_band",
            "stability", "Stability", "Interval", "probability_of_improvement",
            "probability_of_improvement_ci", "rank_test", "RankTest", "min_p_value",
-           "rank_test_power", "detectable_improvement", "compare", "Verdict", "reached_p_value"]
+           "rank_test_power", "detectable_improvement", "compare", "Verdict", "reached_p_value",
+           "worst_start_scores", "late_score", "final_range", "performance_profile",
+           "performance_profile_ci", "Profile", "holm", "corrected_verdicts", "CorrectedVerdict",
+           "threshold_sweep", "ThresholdSweep", "population_summary", "PopulationSummary",
+           "seed_groups", "best_of", "seed_group_summaries"]

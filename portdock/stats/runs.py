@@ -2,8 +2,9 @@
 
 The censored part of :mod:`portdock.stats` (see there): steps to a threshold with ``inf``
 for a run that never got there, the censored median, the IQM, stratified percentile
-bootstrap intervals through :func:`scipy.stats.bootstrap`, a curve's median band, and the
-stability of a run after it counts.
+bootstrap intervals through :func:`scipy.stats.bootstrap`, a curve's median band, the
+stability of a run after it counts, a run's late score, and the performance profile of
+an arm's scores.
 
 Introduced in chapter 8, *The improved learner on the marina*.
 """
@@ -19,7 +20,9 @@ from ..exact.evaluation import CONSECUTIVE, first_near_optimal
 
 __all__ = ["steps_to_threshold", "counted_fraction", "censor", "censored_median", "iqm",
            "bootstrap_ci", "stratified_bootstrap_ci", "median_ci", "iqm_ci", "median_band",
-           "stability", "Stability", "Interval", "percentile_interval", "check_confidence"]
+           "stability", "Stability", "Interval", "percentile_interval", "check_confidence",
+           "worst_start_scores", "late_score", "final_range", "performance_profile", "performance_profile_ci",
+           "Profile", "check_count"]
 
 
 class Interval(NamedTuple):
@@ -137,6 +140,22 @@ def check_confidence(confidence: float) -> None:
         raise ValueError(f"confidence must lie strictly between 0 and 1 (e.g. 0.95), got {confidence!r}")
 
 
+def _strata(samples) -> list[np.ndarray]:
+    """The runs of each task: a ``(runs, tasks)`` array by columns, a 1-D array or list of numbers as
+    one task, else one 1-D array per task."""
+    if isinstance(samples, np.ndarray) and samples.ndim == 2:
+        strata = [np.asarray(samples[:, j], dtype=float) for j in range(samples.shape[1])]
+    elif isinstance(samples, np.ndarray) and samples.ndim == 1:
+        strata = [samples.astype(float)]
+    else:
+        strata = [np.asarray(s, dtype=float).ravel() for s in samples]
+        if strata and all(s.size == 1 for s in strata) and np.ndim(samples) == 1:
+            strata = [np.concatenate(strata)]  # a plain list of numbers is one task
+    if not strata or any(s.size == 0 for s in strata):
+        raise ValueError("every task needs at least one run")
+    return strata
+
+
 def stratified_bootstrap_ci(samples, statistic=None, confidence: float = 0.95, n_resamples: int = 2_000,
                             seed: int = 0) -> Interval:
     """``statistic`` of the pooled runs with a stratified percentile bootstrap interval.
@@ -150,16 +169,7 @@ def stratified_bootstrap_ci(samples, statistic=None, confidence: float = 0.95, n
     """
     check_confidence(confidence)
     statistic = iqm if statistic is None else statistic
-    if isinstance(samples, np.ndarray) and samples.ndim == 2:
-        strata = [np.asarray(samples[:, j], dtype=float) for j in range(samples.shape[1])]
-    elif isinstance(samples, np.ndarray) and samples.ndim == 1:
-        strata = [samples.astype(float)]
-    else:
-        strata = [np.asarray(s, dtype=float).ravel() for s in samples]
-        if strata and all(s.size == 1 for s in strata) and np.ndim(samples) == 1:
-            strata = [np.concatenate(strata)]  # a plain list of numbers is one task
-    if not strata or any(s.size == 0 for s in strata):
-        raise ValueError("every task needs at least one run")
+    strata = _strata(samples)
     pooled = np.concatenate(strata)
     value = float(statistic(pooled, axis=-1))
     if all(s.size == 1 or np.all(s == s[0]) for s in strata):
@@ -233,7 +243,7 @@ class Stability(NamedTuple):
 def stability(history: dict, consecutive: int = CONSECUTIVE, last_fraction: float = 0.2) -> Stability:
     """:class:`Stability` of one run's history (``eval/near_optimal`` and ``eval/score``)."""
     flags = np.asarray(history["eval/near_optimal"], dtype=bool)
-    worst = np.array([np.min(s) for s in history["eval/score"]], dtype=float)
+    worst = worst_start_scores(history)
     if worst.size == 0:
         raise ValueError("a history without evaluations has no stability")
     hit = first_near_optimal(history, consecutive)
@@ -241,3 +251,117 @@ def stability(history: dict, consecutive: int = CONSECUTIVE, last_fraction: floa
     kept = float(after.mean()) if after.size else float("nan")
     tail = worst[-max(1, int(np.ceil(last_fraction * worst.size))):]
     return Stability(kept, float(tail.std()), float(tail.mean()))
+
+
+# ---------------------------------------------------------------- late and final scores
+
+def check_count(name: str, value) -> None:
+    """Refuse anything but a positive integer for ``name`` with one clear line."""
+    if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or value < 1:
+        raise ValueError(f"{name} must be a positive integer, got {value!r}")
+
+
+def worst_start_scores(history: dict) -> np.ndarray:
+    """A run's worst-start score at each evaluation: the minimum over starts of each ``eval/score`` entry."""
+    return np.array([np.min(s) for s in history["eval/score"]], dtype=float)
+
+
+def late_score(history: dict, last: int = 8) -> float:
+    """A run's late score: the mean over its last ``last`` evaluations of the worst-start score.
+
+    The worst-start score of an evaluation is the minimum over starts of its
+    ``eval/score`` entry (:func:`worst_start_scores`). Averaging the last few evaluations
+    rather than reading the final one keeps a run whose greedy policy flips in and out of
+    near-optimal from being judged by one lucky or unlucky evaluation. A history with
+    fewer than ``last`` evaluations raises :class:`ValueError`.
+    """
+    check_count("last", last)
+    worst = worst_start_scores(history)
+    if worst.size < last:
+        raise ValueError(f"a late score over the last {last} evaluations needs at least {last}; "
+                         f"the history has {worst.size}")
+    return float(worst[-last:].mean())
+
+
+def final_range(histories) -> float:
+    """The spread across runs of the final evaluation's worst-start score: its maximum less its minimum.
+
+    One number for a set of runs (an arm, or the members of a population); 0 for one
+    run. Unlike :attr:`Stability.final_spread`, which is the spread *within* one run over
+    its last evaluations, this is the spread *between* runs at their last evaluation.
+    """
+    if isinstance(histories, dict):
+        histories = [histories]
+    if len(histories) == 0 or any(len(h["eval/score"]) == 0 for h in histories):
+        raise ValueError("the final range needs at least one run, each with at least one evaluation")
+    final = np.array([np.min(h["eval/score"][-1]) for h in histories], dtype=float)
+    return float(final.max() - final.min())
+
+
+# ---------------------------------------------------------------- performance profiles
+
+def _profile_scores(scores) -> np.ndarray:
+    """All runs of ``scores`` pooled over tasks (see :func:`_strata`), refusing nan and empty input."""
+    if np.isscalar(scores) or (isinstance(scores, np.ndarray) and scores.ndim == 0):
+        raise ValueError(f"scores must be the runs' scores (1-D, or per task), got the single number {scores!r}")
+    pooled = np.concatenate(_strata(scores))
+    if np.isnan(pooled).any():
+        raise ValueError("scores must not be nan")
+    return pooled
+
+
+def _profile_taus(taus) -> np.ndarray:
+    """``taus`` as a non-empty 1-D float array (one number is one threshold)."""
+    t = np.atleast_1d(np.asarray(taus, dtype=float))
+    if t.ndim != 1 or t.size == 0 or np.isnan(t).any():
+        raise ValueError(f"taus must be a non-empty 1-D sequence of thresholds, got {taus!r}")
+    return t
+
+
+def performance_profile(scores, taus) -> np.ndarray:
+    """The share of runs whose score exceeds each threshold ``tau`` (a run-score distribution).
+
+    The performance profile of Agarwal et al. (2021), *Deep RL at the edge of the
+    statistical precipice*: ``share[i] = mean(scores > taus[i])``, a survival function of
+    the runs' scores that shows the whole distribution where a mean or median shows one
+    number. ``scores`` is one arm's runs (1-D, say each run's :func:`late_score`), a
+    ``(runs, tasks)`` array or one 1-D array per task, as :func:`stratified_bootstrap_ci`
+    takes them; the share is over all runs of all tasks pooled (with equally many runs per
+    task, the mean of the tasks' shares). Returns one share per ``tau``.
+    """
+    x, t = _profile_scores(scores), _profile_taus(taus)
+    return (x[None, :] > t[:, None]).mean(axis=1)
+
+
+class Profile(NamedTuple):
+    """A performance profile with its pointwise bootstrap band (see :func:`performance_profile_ci`)."""
+
+    taus: np.ndarray
+    share: np.ndarray
+    """the share of runs with a score above each ``tau``"""
+    low: np.ndarray
+    high: np.ndarray
+
+
+def performance_profile_ci(scores, taus, confidence: float = 0.95, n_resamples: int = 2_000,
+                           seed=0) -> Profile:
+    """:func:`performance_profile` with a stratified percentile bootstrap band at each ``tau``.
+
+    ``scores`` as :func:`performance_profile` takes them; runs are resampled *within* each
+    task (the stratified bootstrap of Agarwal et al., 2021). Every ``tau`` uses the same
+    resamples (one seed, drawn from ``seed`` first where it is a
+    :class:`numpy.random.Generator`), so the band falls with ``tau`` as the profile does.
+    """
+    check_confidence(confidence)
+    _profile_scores(scores)
+    t = _profile_taus(taus)
+    if isinstance(seed, np.random.Generator):
+        seed = int(seed.integers(2**63))
+    rows = [stratified_bootstrap_ci(scores, _share_above(tau), confidence, n_resamples, seed) for tau in t]
+    share, low, high = (np.array(v, dtype=float) for v in zip(*rows))
+    return Profile(t, share, low, high)
+
+
+def _share_above(tau: float):
+    """The statistic ``f(x, axis)``: the share of ``x`` above ``tau``."""
+    return lambda x, axis=-1: np.mean(x > tau, axis=axis)
