@@ -306,6 +306,7 @@ SCRIPTS = {
     "dqn_costs": ("python benchmarks/dqn_costs.py", None),
     "pbt": ("python benchmarks/pbt.py", None),
     "convergence": ("python benchmarks/convergence.py", None),
+    "reward_alone": ("python benchmarks/reward_alone.py", None),
     "vs_sb3": (".venv-bench/bin/python benchmarks/vs_sb3.py",
                "prints its figures (needs Stable-Baselines3, `requirements-bench.txt`)"),
     "paper_experiment": ("python benchmarks/paper_experiment.py --seeds 10",

@@ -50,3 +50,22 @@ def test_the_record_names_the_dirty_files(monkeypatch):
     monkeypatch.setattr(prov, "_git", lambda *args: "abc123\n" if args[0] == "rev-parse" else "")
     record = provenance(["python x"])
     assert record["commit"] == "abc123+dirty" and record["dirty"] == ["portdock/cli/args.py"]
+
+
+#: Package modules of the learning, planning and analysis layers that the hash leaves out, and why.
+NOT_HASHED = {
+    "learn/__init__": "names only", "stats/__init__": "names only", "exact/__init__": "names only",
+    "learn/cache": "where trained runs are kept, not what they compute",
+    "learn/checkpoint": "how a learner's state is written to a file",
+    "learn/qtable": "reading a trained agent's values out", "learn/table2": "Table II's record (documentation)",
+}
+
+
+def test_a_new_learning_module_is_hashed_or_excused():
+    """A module added to learn/, stats/ or exact/ makes the results stale unless it is named here with a reason."""
+    hashed = set(prov.hashed_paths())
+    for layer in ("learn", "stats", "exact"):
+        for path in sorted((ROOT / "portdock" / layer).glob("*.py")):
+            name = f"{layer}/{path.stem}"
+            assert f"portdock/{name}.py" in hashed or name in NOT_HASHED, (
+                f"portdock/{name}.py is neither in provenance.LEARNING_MODULES nor excused in NOT_HASHED")

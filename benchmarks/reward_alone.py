@@ -1,0 +1,110 @@
+"""The paper task from the environment's reward alone: which learning levers help the table learner.
+
+Every row trains the same seeds, stacked in one :class:`portdock.learn.dqn.DQN` object, on the
+paper task (:func:`portdock.learn.improved.paper_task`: the bundled marina, medium wind, zones
+drawn with ``wind_seed=0``, collision -50) with no help of any kind: no shaping, no chart
+values, episodes from the map's own starts; only the last two rows, named ``help_...``, are
+labelled conditions with help, for scale. The base row is
+:func:`portdock.learn.presets.reward_alone_config` (Double DQN + PER on the table network,
+plain SGD at α = 0.2, squared error, ε = 0.1, 2 updates of 64 per step of the 16 episodes, a
+target copy every 250 updates); every other row changes one lever (``--variants`` picks
+them). A run counts as near-optimal once its greedy policy is near-optimal at 3 evaluations
+in a row (score >= 0.98 and docking >= 0.99 from both starts, on the environment's own
+reward); its steps are those of the third. Training stops once every seed counts::
+
+    python benchmarks/reward_alone.py                     # every lever, 4 seeds: about 2 hours on 2 cores
+    python benchmarks/reward_alone.py --variants base,alpha_05 --seeds 2
+    python benchmarks/reward_alone.py --quick             # smoke run, about a minute
+
+Medians count a seed that never got there as slower than every seed that did (``n.r.``:
+the median is not reached). The rows run one after another, each alone, so their seconds
+are their own. The table goes to ``benchmarks/results/reward_alone.json`` and the book's
+page *Benchmarks*.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+import time
+
+import numpy as np
+
+from bench import Record, censored_summary, header
+from portdock.exact.evaluation import first_near_optimal
+from portdock.learn.dqn import DQN
+from portdock.learn.improved import ARM_CHANGES, paper_task
+from portdock.learn.presets import reward_alone_config
+
+#: Each row: what it changes in reward_alone_config(), and why it is tried.
+VARIANTS = {
+    "base": ({}, "reward_alone_config()"),
+    "alpha_05": ({"learning_rate": 0.5 * 64}, "SGD at α = 0.5 (tabular Q-learning's start)"),
+    "replay_x2": ({"updates_per_iteration": 4}, "twice the replay ratio: 4 updates per step"),
+    "huber_1": ({"huber_delta": 1.0}, "the Huber loss at δ = 1 (collisions clipped)"),
+    "target_1000": ({"target_update_period": 1_000}, "a target copy every 1 000 updates"),
+    "epsilon_fall": ({"epsilon_start": 1.0, "epsilon_end": 0.05, "epsilon_fraction": 0.05},
+                     "ε from 1 to 0.05 over the first 5 %"),
+    "exploring_starts": ({"exploring_starts": True, "start_share": 0.5, "train_episode_steps": 100},
+                         "half the episodes at random water cells, 100-step episodes"),
+    "uniform": ({"prioritized": False}, "uniform replay (Double DQN)"),
+    "adam": ({"optimizer": "adam", "learning_rate": 1e-2}, "Adam at 1e-2 instead of SGD"),
+    # not the reward alone: labelled conditions with help, for scale
+    "help_distance": ({"shaping": 1.0, "potential": "distance"},
+                      "HELP from the map's geometry: shaping by the water distance to the berth"),
+    "help_chart_q": ({"shaping": 1.0, "potential": "chart_q"},
+                     "HELP from a solved model: residual on the windless plan's action values"),
+}
+
+
+def run_variant(env, name: str, seeds: list[int], budget: int) -> tuple:
+    """Train ``seeds`` with variant ``name``; return (hits, best worst-start scores, wall seconds)."""
+    changes = {**ARM_CHANGES["ddqn_per"], "total_steps": budget, **VARIANTS[name][0]}
+    cfg = reward_alone_config(**changes)
+    t0 = time.perf_counter()
+    agent = DQN(env, cfg, seeds=seeds)
+    agent.run(progress=False, stop_when_near_optimal=True)
+    seconds = time.perf_counter() - t0
+    hits = [first_near_optimal(h) for h in agent.histories]
+    best = [max(min(s) for s in h["eval/score"]) for h in agent.histories]
+    return [None if h is None else int(h["step"]) for h in hits], best, seconds
+
+
+def main(argv=None) -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--variants", default=",".join(VARIANTS), help=f"rows to run, from {', '.join(VARIANTS)}")
+    parser.add_argument("--seeds", type=int, default=4, help="seeds per row (default 4)")
+    parser.add_argument("--budget", type=int, default=1_500_000, help="env steps per learner (default 1 500 000)")
+    parser.add_argument("--quick", action="store_true", help="a smoke run: base only, 2 seeds, 20 000 steps")
+    parser.add_argument("--out", help="results file (default benchmarks/results/reward_alone[_quick].json)")
+    args = parser.parse_args(argv)
+    names = ["base"] if args.quick else [v for v in args.variants.split(",") if v]
+    unknown = [v for v in names if v not in VARIANTS]
+    if unknown:
+        raise SystemExit(f"unknown variant {unknown[0]!r}; choose from {', '.join(VARIANTS)}")
+    if args.seeds < 1 or args.budget < 10_000:
+        raise SystemExit("give --seeds >= 1 and --budget >= 10000")
+    seeds = list(range(2 if args.quick else args.seeds))
+    budget = 20_000 if args.quick else args.budget
+    record = Record(__file__, argv, variant="quick" if args.quick else "", out=args.out)
+    env = paper_task()
+    print(header())
+    print(record.setting("task", "paper_task(): the bundled marina, medium wind, wind_seed 0, collision -50; "
+                                 "no shaping, no chart values, the map's own starts"))
+    print(record.setting("budget", f"{budget:,} env steps per learner, seeds {seeds}, stopped once all count"))
+    rows = []
+    for name in names:
+        hits, best, seconds = run_variant(env, name, seeds, budget)
+        rows.append((name, VARIANTS[name][1], f"{sum(h is not None for h in hits)} of {len(seeds)}",
+                     censored_summary(hits), float(np.median(best)), seconds))
+        print(f"{name}: hits {hits}, best worst-start scores {np.round(best, 3).tolist()}, {seconds:.0f} s",
+              flush=True)
+    print(record.table(rows, ["variant", "change", "near-optimal", "env steps", "median best score", "wall s"],
+                       ["", "", "", "", ".3f", ".0f"], title="Double DQN + PER on the table, reward alone",
+                       notes=["env steps: median [min-max] to near-optimal at 3 evaluations in a row; "
+                              "n.r. = not reached within the budget"]))
+    print(f"\nwritten to {record.save()}")
+
+
+if __name__ == "__main__":
+    sys.exit(main())
