@@ -6,14 +6,14 @@ drawn with ``wind_seed=0``, collision -50) with no help of any kind: no shaping,
 values, episodes from the map's own starts; only the last two rows, named ``help_...``, are
 labelled conditions with help, for scale. The base row is
 :func:`portdock.learn.presets.reward_alone_config` (Double DQN + PER on the table network,
-plain SGD at α = 0.2, squared error, ε = 0.1, 2 updates of 64 per step of the 16 episodes, a
+plain SGD at α = 0.5, squared error, ε = 0.1, 8 updates of 64 per step of the 16 episodes, a
 target copy every 250 updates); every other row changes one lever (``--variants`` picks
 them). A run counts as near-optimal once its greedy policy is near-optimal at 3 evaluations
 in a row (score >= 0.98 and docking >= 0.99 from both starts, on the environment's own
 reward); its steps are those of the third. Training stops once every seed counts::
 
-    python benchmarks/reward_alone.py                     # every lever, 4 seeds: about 2 hours on 2 cores
-    python benchmarks/reward_alone.py --variants base,alpha_05 --seeds 2
+    python benchmarks/reward_alone.py                     # every lever, 3 seeds: about an hour on 2 cores
+    python benchmarks/reward_alone.py --variants base,alpha_02 --seeds 2
     python benchmarks/reward_alone.py --quick             # smoke run, about a minute
 
 Medians count a seed that never got there as slower than every seed that did (``n.r.``:
@@ -39,8 +39,10 @@ from portdock.learn.presets import reward_alone_config
 #: Each row: what it changes in reward_alone_config(), and why it is tried.
 VARIANTS = {
     "base": ({}, "reward_alone_config()"),
-    "alpha_05": ({"learning_rate": 0.5 * 64}, "SGD at α = 0.5 (tabular Q-learning's start)"),
-    "replay_x2": ({"updates_per_iteration": 4}, "twice the replay ratio: 4 updates per step"),
+    "alpha_02": ({"learning_rate": 0.2 * 64}, "SGD at α = 0.2 instead of 0.5"),
+    "replay_4": ({"updates_per_iteration": 4}, "half the replay ratio: 4 updates per step"),
+    "replay_2": ({"updates_per_iteration": 2}, "a quarter of it: 2 updates per step (the book's DQNs)"),
+    "replay_16": ({"updates_per_iteration": 16}, "twice the replay ratio: 16 updates per step"),
     "huber_1": ({"huber_delta": 1.0}, "the Huber loss at δ = 1 (collisions clipped)"),
     "target_1000": ({"target_update_period": 1_000}, "a target copy every 1 000 updates"),
     "epsilon_fall": ({"epsilon_start": 1.0, "epsilon_end": 0.05, "epsilon_fraction": 0.05},
@@ -73,8 +75,8 @@ def run_variant(env, name: str, seeds: list[int], budget: int) -> tuple:
 def main(argv=None) -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--variants", default=",".join(VARIANTS), help=f"rows to run, from {', '.join(VARIANTS)}")
-    parser.add_argument("--seeds", type=int, default=4, help="seeds per row (default 4)")
-    parser.add_argument("--budget", type=int, default=1_500_000, help="env steps per learner (default 1 500 000)")
+    parser.add_argument("--seeds", type=int, default=3, help="seeds per row (default 3)")
+    parser.add_argument("--budget", type=int, default=500_000, help="env steps per learner (default 500 000)")
     parser.add_argument("--quick", action="store_true", help="a smoke run: base only, 2 seeds, 20 000 steps")
     parser.add_argument("--out", help="results file (default benchmarks/results/reward_alone[_quick].json)")
     args = parser.parse_args(argv)

@@ -53,10 +53,10 @@ def large_port_config(**changes) -> DQNConfig:
 
 #: What :func:`reward_alone_config` changes in :func:`book_config` (read-only).
 REWARD_ALONE = MappingProxyType({
-    "network": "table", "hidden": (), "optimizer": "sgd", "learning_rate": 0.2 * 64, "huber_delta": 100.0,
-    "batch_size": 64, "buffer_size": 300_000, "updates_per_iteration": 2, "target_update_period": 250,
+    "network": "table", "hidden": (), "optimizer": "sgd", "learning_rate": 0.5 * 64, "huber_delta": 100.0,
+    "batch_size": 64, "buffer_size": 300_000, "updates_per_iteration": 8, "target_update_period": 250,
     "shaping": 0.0, "exploring_starts": False, "train_episode_steps": None, "epsilon_start": 0.1,
-    "epsilon_end": 0.1, "total_steps": 1_500_000, "eval_every": 5_000})
+    "epsilon_end": 0.1, "total_steps": 500_000, "eval_every": 5_000})
 
 
 def reward_alone_config(**changes) -> DQNConfig:
@@ -65,12 +65,13 @@ def reward_alone_config(**changes) -> DQNConfig:
     No help of any kind: no shaping, no chart values, episodes from the map's own starts
     under the environment's time limit. The Q-network is the table network (one value per
     state and action; chapter 3 shows it is the network of the book that regression to Q*
-    can fit), stepped by plain SGD at ``learning_rate = 0.2 * batch_size``, which moves a
-    sampled value a fifth of the way to its target (eq. (1) with α = 0.2; scale it with
-    ``batch_size``). The Huber threshold of 100 makes the loss the squared error on this
-    reward scale (collisions -50), ε is a constant 0.1 and the table starts near 0, which
-    is optimistic wherever the berth is more than a few dozen moves away: that optimism,
-    not ε, drives the exploration. ``benchmarks/reward_alone.py`` measures these choices
+    can fit), stepped by plain SGD at ``learning_rate = 0.5 * batch_size``, which moves a
+    sampled value half of the way to its target (eq. (1) with α = 0.5; scale it with
+    ``batch_size``), 8 minibatches of 64 per step of the 16 episodes (32 replayed
+    transitions per env step). The Huber threshold of 100 makes the loss the squared error
+    on this reward scale (collisions -50), ε is a constant 0.1 and the table starts near 0,
+    which is optimistic wherever the berth is more than a few dozen moves away: that
+    optimism, not ε, drives the exploration. ``benchmarks/reward_alone.py`` measures these choices
     against their alternatives (the README gives the command, the machine and the figures).
     """
     return book_config(**{**REWARD_ALONE, **changes})
