@@ -27,9 +27,13 @@ def test_the_table_reads_the_known_counts_of_a_results_file():
     rows = tool.rows()
     ports = [r for r in rows if r[4] == "`results/unseen_ports.json`"]
     data = json.loads((ROOT / "results" / "unseen_ports.json").read_text())["ports"].values()
-    assert ports == [(f"{len(data)} generated ports, CLI defaults", "improved learner",
+    assert ports == [(f"{len(data)} generated ports, CLI defaults (the chart's action values)", "improved learner",
                       f"{sum(p['reached'] for p in data)} of {len(data)} ports", "-", "`results/unseen_ports.json`")]
     assert {r[4] for r in rows} >= {f"`results/{n}.json`" for n in ("paper_experiment", "eq7", "help_none")}
+    main = json.loads((ROOT / "results" / "paper_experiment.json").read_text())
+    pops = main["spec"]["populations"]
+    improved = [r for r in rows if r[1] == "improved" and r[4] == "`results/paper_experiment.json`"]
+    assert len(improved) == 1 and improved[0][2].endswith(f" members of {pops} population" + ("s" if pops > 1 else ""))  # never pooled unnamed
     text = f"before\n{tool.BEGIN}\nold\n{tool.END}\nafter"
     assert tool.replace(text, "NEW") == "before\nNEW\nafter"
 

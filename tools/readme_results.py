@@ -40,20 +40,23 @@ def rows(folder: Path = ROOT / "results") -> list[tuple[str, str, str, str, str]
     from portdock.pbt_ray import load_results as load_ray
 
     out = []
-    experiments = [("paper_experiment", "Fig. 3: the four learners", None),
-                   ("help_chart", "help: the chart's state values", "improved"),
-                   ("help_distance", "help: water distance", "improved"),
-                   ("help_none", "help: none", "improved"),
-                   ("eq7", "eq. (7) instead of the linear ε", "ddqn_per")]
+    experiments = [("paper_experiment", "Fig. 3, help: the chart's action values (a solved model)", None),
+                   ("help_chart", "help: the chart's state values (a solved model)", "improved"),
+                   ("help_distance", "help: water distance (the map)", "improved"),
+                   ("help_none", "no help, the MLP", "improved"),
+                   ("eq7", "eq. (7), help: the chart's action values", "ddqn_per")]
     for name, what, only in experiments:
         data = results.load_results(folder / f"{name}.json", check_source=False)
         for arm, s in results.summarize(data).items():
             if only in (None, arm):
-                out.append((what, s["label"], f"{s['reached']} of {s['runs']}", _steps(s["median_steps"]),
-                            f"`results/{name}.json`"))
+                runs = f"{s['reached']} of {s['runs']}"
+                if arm == "improved":  # PBT members copy each other: name the populations they belong to
+                    pops = data["spec"]["populations"]
+                    runs += f" members of {pops} population{'s' if pops > 1 else ''}"
+                out.append((what, s["label"], runs, _steps(s["median_steps"]), f"`results/{name}.json`"))
     ports = json.loads((folder / "unseen_ports.json").read_text())["ports"].values()
-    out.append((f"{len(ports)} generated ports, CLI defaults", "improved learner", f"{sum(p['reached'] for p in ports)} of "
-                f"{len(ports)} ports", "-", "`results/unseen_ports.json`"))
+    out.append((f"{len(ports)} generated ports, CLI defaults (the chart's action values)", "improved learner",
+                f"{sum(p['reached'] for p in ports)} of {len(ports)} ports", "-", "`results/unseen_ports.json`"))
     ray = load_ray(folder / "pbt_ray.json", check_source=False)["populations"]
     ratio = np.median([p["ray"]["seconds"] / p["in_process"]["seconds"] for p in ray])
     out.append(("PBT on Ray Tune against in-process", f"{len(ray)} populations", f"Ray {ratio:.1f}x slower",
