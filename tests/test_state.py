@@ -23,6 +23,23 @@ def test_checkpoint_round_trip_resumes_to_the_identical_history(tmp_path):
         assert strip_timing(a) == strip_timing(b)
 
 
+def test_the_table_network_with_sgd_resumes_to_the_identical_history(tmp_path):
+    import dataclasses
+
+    env = small_env()
+    cfg = dataclasses.replace(TINY, network="table", hidden=(), optimizer="sgd", learning_rate=8.0,
+                              huber_delta=100.0)
+    straight = DQN(env, cfg, seeds=[0, 1]).run(progress=False)
+    first = DQN(env, cfg, seeds=[0, 1])
+    first.run(until=1_000, progress=False, checkpoint_path=tmp_path / "agent.pt")
+    resumed = DQN.load(tmp_path / "agent.pt", env)
+    assert resumed.config.network == "table" and resumed.optimizer.state_dict().keys() == {"lr", "step_count"}
+    rest = resumed.run(progress=False)
+    for a, b in zip(straight, rest):
+        assert strip_timing(a) == strip_timing(b)
+    assert straight[0]["eval/score"] != straight[1]["eval/score"]  # two learners, not one copied
+
+
 def test_bad_checkpoints_raise_clear_errors_and_never_clobber_the_last_good_one(tmp_path, monkeypatch):
     env = small_env()
     agent = DQN(env, TINY, seeds=[0])
