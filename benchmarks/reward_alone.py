@@ -73,6 +73,7 @@ def run_variant(env, name: str, seeds: list[int], budget: int) -> tuple:
 
 
 def main(argv=None) -> None:
+    """Run the rows named by ``--variants`` one after another and print (and keep) their figures."""
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--variants", default=",".join(VARIANTS), help=f"rows to run, from {', '.join(VARIANTS)}")
     parser.add_argument("--seeds", type=int, default=3, help="seeds per row (default 3)")

@@ -58,14 +58,27 @@ NOT_HASHED = {
     "learn/cache": "where trained runs are kept, not what they compute",
     "learn/checkpoint": "how a learner's state is written to a file",
     "learn/qtable": "reading a trained agent's values out", "learn/table2": "Table II's record (documentation)",
+    "world/__init__": "names only",
+    "world/coast": "a map's outline: the map is pinned by the task fingerprint",
+    "world/generator": "makes maps: pinned by the task fingerprint",
+    "world/imaging": "reads maps from images: pinned by the task fingerprint",
+    "world/portmap": "the map: pinned by the task fingerprint", "world/ports": "the bundled maps: fingerprinted",
 }
+#: Layers left out whole, and why.
+LAYERS_NOT_HASHED = {"route": "the B-spline route drawn from a policy (chapter 10): no results file depends on it"}
 
 
 def test_a_new_learning_module_is_hashed_or_excused():
     """A module added to learn/, stats/ or exact/ makes the results stale unless it is named here with a reason."""
     hashed = set(prov.hashed_paths())
-    for layer in ("learn", "stats", "exact"):
-        for path in sorted((ROOT / "portdock" / layer).glob("*.py")):
+    seen = set()
+    for layer in ("learn", "stats", "exact", "world", "route"):
+        paths = sorted((ROOT / "portdock" / layer).glob("*.py"))
+        assert paths, f"portdock/{layer}/ has no modules"
+        for path in paths:
             name = f"{layer}/{path.stem}"
-            assert f"portdock/{name}.py" in hashed or name in NOT_HASHED, (
+            seen.add(name)
+            excused = name in NOT_HASHED or layer in LAYERS_NOT_HASHED
+            assert f"portdock/{name}.py" in hashed or excused, (
                 f"portdock/{name}.py is neither in provenance.LEARNING_MODULES nor excused in NOT_HASHED")
+    assert set(NOT_HASHED) <= seen, f"excused modules that do not exist: {sorted(set(NOT_HASHED) - seen)}"

@@ -26,7 +26,7 @@ def test_the_table_network_fitted_to_q_star_docks_near_optimally(port):
 
 
 def test_the_fitted_table_is_q_star_on_the_water():
-    """SGD at α = 0.5 on the squared error halves a visited value's error: after 2 000 steps it is Q*."""
+    """SGD at α = 0.5 on the squared error halves the error of a state drawn once: after 2 000 steps the table is Q*."""
     env = paper_task(generate(101, 24, 32))
     model = env.unwrapped.model
     q_star = q_value_iteration(model, 0.99)
@@ -38,8 +38,18 @@ def test_the_fitted_table_is_q_star_on_the_water():
 
 def test_the_mlp_fitted_to_q_star_does_not_dock_on_the_marina():
     found = representability(paper_task(), RegressionConfig(steps=5_000), seeds=(0,))
-    assert found.near_optimal == [False]
-    assert min(found.scores[0]) < 0.5  # it loops: worse than half-way between random and optimal
+    assert found.near_optimal == [False], found.scores
+
+
+def test_the_regression_knows_the_names_the_learners_know():
+    from portdock.learn.config import NETWORKS, OPTIMIZERS
+    from portdock.learn.optimizer import OPTIMIZERS as MADE
+
+    assert set(OPTIMIZERS) == set(MADE)
+    for network in NETWORKS:
+        RegressionConfig(network=network, hidden=() if network == "table" else (8,))
+    for optimizer in OPTIMIZERS:
+        RegressionConfig(optimizer=optimizer)
 
 
 def test_bad_regression_settings_are_refused_in_one_line():

@@ -9,7 +9,8 @@ One concept per module:
 - :mod:`~portdock.learn.targets` (the bootstrapped targets of eqs. (2)-(4),
   :func:`bootstrapped_target`), :mod:`~portdock.learn.config` (:class:`DQNConfig`, no
   torch), :mod:`~portdock.learn.presets`, :mod:`~portdock.learn.networks`,
-  :mod:`~portdock.learn.optimizer`, :mod:`~portdock.learn.shaping` and
+  :mod:`~portdock.learn.optimizer`, :mod:`~portdock.learn.regression` (can a network
+  represent the task's answer?), :mod:`~portdock.learn.shaping` and
   :mod:`~portdock.learn.dqn` (:class:`DQN`), chapters 3-4;
 - :mod:`~portdock.learn.replay`, :mod:`~portdock.learn.sumtree` and
   :mod:`~portdock.learn.prioritized` (eqs. (5)-(6): :func:`priority`,
@@ -36,12 +37,15 @@ _HOMES = {
     "QLearningConfig": "qlearning", "train_q_learning": "qlearner", "td_update": "qlearning",
     "epsilon_greedy": "qlearning", "QLearner": "qlearner",
     "TARGETS": "targets", "bootstrapped_target": "targets",
-    "DQNConfig": "config", "POTENTIALS": "config", "FEATURES": "config",
+    "DQNConfig": "config", "POTENTIALS": "config", "FEATURES": "config", "NETWORKS": "config",
+    "OPTIMIZERS": "config",
     "book_config": "presets", "large_port_config": "presets", "LARGE_PORT": "presets",
+    "reward_alone_config": "presets", "REWARD_ALONE": "presets",
+    "RegressionConfig": "regression", "fit_q_star": "regression", "representability": "regression",
     "DQN": "dqn", "train_dqn": "dqn", "q_table": "qtable", "CHECKPOINT_KEYS": "state",
     "distance_potential": "shaping", "chart_potential": "shaping", "chart_action_values": "shaping",
     "state_features": "networks", "StackedQNetwork": "networks", "NumpyQNetwork": "networks",
-    "StackedAdam": "optimizer", "ReplayBuffer": "replay", "SumTree": "sumtree",
+    "StackedAdam": "optimizer", "StackedSGD": "optimizer", "make_optimizer": "optimizer", "ReplayBuffer": "replay", "SumTree": "sumtree",
     "PrioritizedReplayBuffer": "prioritized", "priority": "prioritized", "sampling_probability": "prioritized",
     "importance_weights": "prioritized", "EPSILONS": "schedules", "epsilon_schedule": "schedules",
     "PaperEpsilon": "schedules", "dynamic_epsilon": "schedules",

@@ -120,8 +120,9 @@ class DQNConfig:
     layers; "table", one learned value per state and action (no features, ``hidden=()``)"""
     optimizer: str = "adam"
     """the optimizer (:data:`OPTIMIZERS`): "adam", or "sgd", plain gradient descent, which on
-    the table network with ``learning_rate = α * batch_size`` moves a sampled value the
-    share α of the way to its target, as eq. (1)"""
+    the table network with ``learning_rate = α * batch_size`` moves a value drawn once in
+    a minibatch the share α of the way to its target, as eq. (1) (``k α`` if drawn ``k``
+    times; :class:`portdock.learn.optimizer.StackedSGD`)"""
     hidden: tuple[int, ...] = (256, 256)
     """hidden layer widths of the MLP"""
     features: str = "fourier"

@@ -1,12 +1,12 @@
-"""Q-networks for many independent learners at once, and their optimizer.
+"""Q-networks for many independent learners at once: the stacked MLP and the table network.
 
 Every comparison in the book trains several seeds, and Population Based Training trains
 several members. Instead of a Python loop over networks, :class:`StackedQNetwork` holds
 ``M`` independent MLPs as one set of tensors with a leading member axis, and evaluates all
 of them with one batched matrix product per layer (``np.matmul`` over the member axis), as PureJaxRL does
 with ``vmap``. Member ``m`` only ever sees its own weights, its own gradients and its own
-learning rate: :class:`portdock.learn.optimizer.StackedAdam` is Adam with a learning rate
-per member, which clips each member's gradient on its own.
+learning rate: the stacked optimizers of :mod:`portdock.learn.optimizer` (Adam, or plain
+SGD) have a learning rate per member and clip each member's gradient on its own.
 
 The input of a state is a fixed feature vector looked up from a table
 (:func:`state_features`): Fourier features of the cell's coordinates, which let an MLP
@@ -25,7 +25,7 @@ pass and its backward pass written out in numpy, on the same memory as the torch
 parameters, and everything that needs Q-values (acting, the TD targets, the target
 network's table, the greedy policies that are scored) goes through it. The torch modules
 only hold the parameters: they give ``state_dict`` checkpoints, copies into the target
-network and the views :class:`~portdock.learn.optimizer.StackedAdam` steps with torch's fused Adam kernel. The tests
+network and the views the optimizer steps (:class:`~portdock.learn.optimizer.StackedAdam` with torch's fused Adam kernel). The tests
 check the numpy pass against the same network written with torch and its autograd
 (``tests/torch_reference.py``). At these sizes a torch call, with autograd's bookkeeping,
 costs more than its arithmetic; the update of one learner takes a third of the time it
@@ -96,7 +96,7 @@ class StackedQNetwork(nn.Module):
     """The parameters of ``M`` MLP Q-networks over a fixed state-feature table.
 
     A torch module, so that its weights checkpoint (``state_dict``), copy into a target
-    network and step with :class:`StackedAdam`; its Q-values are computed by
+    network and step with a stacked optimizer; its Q-values are computed by
     :class:`NumpyQNetwork`: :meth:`q_values` of integer states ``(M, B)`` are
     ``(M, B, n_actions)``, member ``m`` evaluating its own row of states.
 

@@ -115,13 +115,16 @@ class StackedSGD(_StackedOptimizer):
 
     ``p[m] -= lr[m] * grad[m]``: no momentum, no moments, so a parameter whose gradient is
     0 does not move. On the table network (one value per state and action) a minibatch
-    mean loss gives a sampled pair the gradient ``w_j δ_j / B``, so ``lr = α B`` moves it
-    the share ``α`` of the way to its target, as eq. (1) does (chapter 3). The memory
-    layout, the per-member clipping and the checkpoints are :class:`StackedAdam`'s.
+    mean loss gives a sampled pair the gradient ``w_j δ_j / B``, so ``lr = α B`` moves a
+    pair drawn once the share ``α`` of the way to its target, as eq. (1) does (chapter 3).
+    A pair drawn ``k`` times in one minibatch gets the sum of its ``k`` gradients and moves
+    ``k α`` of the way (past its target where ``k α > 1``), and the per-member gradient
+    clipping (:meth:`clip_grad_norm_`) can shorten a step. The memory layout and the
+    clipping are :class:`StackedAdam`'s; a checkpoint holds the rates and step counts only.
     """
 
     def step(self) -> None:
-        """One gradient-descent update of every member (one array operation)."""
+        """One gradient-descent update of every member (a product and a subtraction over all rows)."""
         self._adopt_grads()
         self.step_count += 1
         self.flat.sub_(self.lr[:, None] * self.flat_grad)

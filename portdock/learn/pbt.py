@@ -9,8 +9,10 @@ A population of Double DQN + PER members trains side by side in one :class:`DQN`
   copy the weights, the target network, the optimizer state and the learning rate of a
   member drawn uniformly from the top 20 %;
 - **step 6, explore**: the copied learning rate is multiplied by a factor drawn from
-  [0.8, 1.2] and written into the optimizer (:class:`StackedAdam`'s per-member rate, the
-  very tensor its ``step`` reads, so a copy cannot keep a stale rate).
+  [0.8, 1.2] and written into the optimizer (the stacked optimizer's per-member rate, the
+  very tensor its ``step`` reads, so a copy cannot keep a stale rate). The rates are drawn
+  from ``PBTConfig.lr_range``, whatever the optimizer: its default is a range for Adam, so
+  a population of SGD learners (the table network) needs a range of its own (``α B``).
 
 The lineage (who copied whom, when) and every member's learning rate over time are
 recorded; :meth:`PBT.schedule_of` extracts the learning-rate schedule the best member
@@ -225,7 +227,7 @@ class PBT(Learner):
             donor = int(self.rng.choice(top))
             factor = float(self.rng.uniform(*self.pbt.perturb))
             self.copy_member(donor, int(b))
-            lr[b] = lr[donor] * factor  # step 6, written where StackedAdam.step reads it
+            lr[b] = lr[donor] * factor  # step 6, written where the optimizer's step reads it
             events.append({"updates": self.agent.updates, "step": self.agent.step, "member": int(b),
                            "donor": donor, "factor": factor, "lr": float(lr[b]),
                            "eval": float(evals[b]), "donor_eval": float(evals[donor])})

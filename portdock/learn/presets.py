@@ -66,12 +66,14 @@ def reward_alone_config(**changes) -> DQNConfig:
     under the environment's time limit. The Q-network is the table network (one value per
     state and action; chapter 3 shows it is the network of the book that regression to Q*
     can fit), stepped by plain SGD at ``learning_rate = 0.5 * batch_size``, which moves a
-    sampled value half of the way to its target (eq. (1) with α = 0.5; scale it with
-    ``batch_size``), 8 minibatches of 64 per step of the 16 episodes (32 replayed
+    value drawn once in a minibatch half of the way to its target (eq. (1) with α = 0.5;
+    scale it with ``batch_size``; a value drawn ``k`` times moves ``k`` halves, see
+    :class:`portdock.learn.optimizer.StackedSGD`), 8 minibatches of 64 per step of the 16 episodes (32 replayed
     transitions per env step). The Huber threshold of 100 makes the loss the squared error
     on this reward scale (collisions -50), ε is a constant 0.1 and the table starts near 0,
     which is optimistic wherever the berth is more than a few dozen moves away: that
     optimism, not ε, drives the exploration. ``benchmarks/reward_alone.py`` measures these choices
-    against their alternatives (the README gives the command, the machine and the figures).
+    against their alternatives, one lever at a time (its figures:
+    ``benchmarks/results/reward_alone.json`` and the book's page *Benchmarks*).
     """
     return book_config(**{**REWARD_ALONE, **changes})

@@ -47,8 +47,8 @@ class RegressionConfig:
     optimizer: str = "adam"
     """"adam" or "sgd" (:mod:`portdock.learn.optimizer`)"""
     learning_rate: float = 1e-3
-    """the optimizer's rate (SGD on the table: ``α * batch_size`` moves a sampled value the
-    share α of the way to its target)"""
+    """the optimizer's rate (SGD on the table with the squared error: ``α * batch_size``
+    moves a state drawn once the share α of the way to its target, ``k α`` if drawn ``k`` times)"""
     steps: int = 20_000
     """gradient steps"""
     batch_size: int = 256

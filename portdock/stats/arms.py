@@ -307,6 +307,7 @@ class CorrectedVerdict(NamedTuple):
     adjusted_p: float
     """the Holm-adjusted p-value over the family"""
     alpha: float
+    """the significance level the family is tested at"""
     family: str
     """the family's name ("ablations on the marina")"""
     family_size: int
@@ -366,10 +367,13 @@ class ThresholdSweep(NamedTuple):
     """The result of :func:`threshold_sweep`: per threshold and arm, the runs that count and their steps."""
 
     score_thresholds: tuple
+    """the score thresholds swept, in order"""
     success_thresholds: tuple
     """the success threshold matched with each score threshold (a number, or one per start)"""
     consecutive: int
+    """the evaluations in a row a run must be near-optimal at to count"""
     budget: float | None
+    """the env-step budget a run that never counts is censored at (None: none)"""
     runs: dict
     """arm -> its number of runs"""
     counted: dict

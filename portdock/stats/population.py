@@ -32,6 +32,7 @@ class PopulationSummary(NamedTuple):
     """The result of :func:`population_summary`: one population (or one group of seeds) as one sample."""
 
     members: int
+    """the number of members (or seeds in the group)"""
     best: int
     """the index of the best member: the highest late score, ties to the one that counted first"""
     best_score: float

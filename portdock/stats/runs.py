@@ -337,10 +337,13 @@ class Profile(NamedTuple):
     """A performance profile with its pointwise bootstrap band (see :func:`performance_profile_ci`)."""
 
     taus: np.ndarray
+    """the score thresholds"""
     share: np.ndarray
     """the share of runs with a score above each ``tau``"""
     low: np.ndarray
+    """the lower end of the pointwise bootstrap band at each ``tau``"""
     high: np.ndarray
+    """the upper end of the band"""
 
 
 def performance_profile_ci(scores, taus, confidence: float = 0.95, n_resamples: int = 2_000,
