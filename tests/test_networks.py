@@ -158,23 +158,31 @@ def test_numpy_backward_is_autograds_gradient():
     assert_within(got, want, tol, "gradients")
 
 
-def test_stacked_adam_is_torch_adam_with_a_rate_per_member():
-    rates = [1e-2, 3e-3, 1e-2]  # members 0 and 2 share a rate, so they share one fused call
-    M = len(rates)
-    net = _network(members=M, hidden=(6,))
-    refs = [[p[m].detach().clone().requires_grad_(True) for p in net.parameters()] for m in range(M)]
-    torch_opts = [torch.optim.Adam(refs[m], lr=rates[m]) for m in range(M)]
-    ours = StackedAdam(net.parameters(), lr=rates)
+def _step_beside_torch(net, ours, torch_optimizer, rates, steps: int):
+    """Step ``ours`` and one ``torch_optimizer`` per member on the same random gradients; return torch's copies.
+
+    Member ``m``'s reference is a copy of its parameters stepped by ``torch_optimizer(lr=rates[m])``.
+    """
+    refs = [[p[m].detach().clone().requires_grad_(True) for p in net.parameters()] for m in range(len(rates))]
+    torch_opts = [torch_optimizer(refs[m], lr=rates[m]) for m in range(len(rates))]
     gen = torch.Generator().manual_seed(0)
-    for _ in range(5):
+    for _ in range(steps):
         grads = [torch.randn(p.shape, generator=gen) for p in net.parameters()]
         for p, g in zip(net.parameters(), grads):
             p.grad = g.clone()
         ours.step()
-        for m in range(M):
+        for m in range(len(rates)):
             for r, g in zip(refs[m], grads):
                 r.grad = g[m].clone()
             torch_opts[m].step()
+    return refs
+
+
+def test_stacked_adam_is_torch_adam_with_a_rate_per_member():
+    rates = [1e-2, 3e-3, 1e-2]  # members 0 and 2 share a rate, so they share one fused call
+    M = len(rates)
+    net = _network(members=M, hidden=(6,))
+    refs = _step_beside_torch(net, StackedAdam(net.parameters(), lr=rates), torch.optim.Adam, rates, steps=5)
     # elementwise arithmetic only (no sums): each of the 5 steps rounds about ten times, each
     # rounding at most u of the step (|m^ / sqrt(v^)| <= (1 - b1) / sqrt(1 - b2) < 3.2 lr)
     # or of the weight it is added to
@@ -319,21 +327,10 @@ def test_stacked_sgd_is_torch_sgd_with_a_rate_per_member():
 
     rates = [0.5, 0.1, 0.0]  # a rate of 0 leaves its member where it is
     net = _network(members=3, hidden=(6,))
-    refs = [[p[m].detach().clone().requires_grad_(True) for p in net.parameters()] for m in range(3)]
-    torch_opts = [torch.optim.SGD(refs[m], lr=rates[m]) for m in range(3)]
     ours = make_optimizer("sgd", net.parameters(), rates)
     assert isinstance(ours, StackedSGD)
     start = [p[2].detach().clone() for p in net.parameters()]
-    gen = torch.Generator().manual_seed(0)
-    for _ in range(4):
-        grads = [torch.randn(p.shape, generator=gen) for p in net.parameters()]
-        for p, g in zip(net.parameters(), grads):
-            p.grad = g.clone()
-        ours.step()
-        for m in range(3):
-            for r, g in zip(refs[m], grads):
-                r.grad = g[m].clone()
-            torch_opts[m].step()
+    refs = _step_beside_torch(net, ours, torch.optim.SGD, rates, steps=4)
     for m in range(3):  # one product and one subtraction per step, rounded the same way on both sides
         for p, r in zip(net.parameters(), refs[m]):
             w = r.detach().numpy()
