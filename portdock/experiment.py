@@ -38,6 +38,7 @@ from pathlib import Path
 import numpy as np
 
 from .learn import improved
+from .learn.config import HELP, HELP_LABELS, help_of
 from .files import atomic_write_text, task_fingerprint
 from .results import DEFAULT_OUT, FORMAT, ResultsError, read_results_file
 
@@ -63,9 +64,12 @@ class ExperimentSpec:
     wind_seed: int = 0
     collision: float = improved.PAPER_COLLISION
     potential: str | None = None
-    """the help from the chart (``DQNConfig.potential``; None: the preset's); "none" = no shaping"""
+    """the help (:data:`portdock.learn.config.HELP`; None: the default, "none", the reward alone)"""
     epsilon: str | None = None
     """the ε schedule of every arm (``DQNConfig.epsilon``; None: each arm's own)"""
+    ranking: str = "returns"
+    """what PBT ranks its members by (``PBTConfig.ranking``): "returns", the paper's Eval from
+    the map's own starts, or "exact", the oracle's exact score (what PBT could do at best)"""
 
     def __post_init__(self):
         object.__setattr__(self, "arms", tuple(self.arms))
@@ -75,6 +79,8 @@ class ExperimentSpec:
             v = getattr(self, name)
             if isinstance(v, bool) or not isinstance(v, int) or v < 1:
                 raise ValueError(f"{name} must be a positive whole number, got {v!r}")
+        if self.ranking not in ("returns", "exact"):
+            raise ValueError(f"ranking must be 'returns' or 'exact', got {self.ranking!r}")
         if self.members < 2:
             raise ValueError(f"a PBT population needs at least 2 members, got {self.members}")
         if self.budget is not None and (isinstance(self.budget, bool) or not isinstance(self.budget, int)
@@ -94,17 +100,15 @@ class ExperimentSpec:
         changes = {}
         if self.budget is not None:
             changes["total_steps"] = self.budget
-        if self.potential == "none":
-            changes["shaping"] = 0.0
-        elif self.potential is not None:
-            changes["potential"] = self.potential
+        if self.potential is not None:
+            changes.update(HELP[self.potential])
         if self.epsilon is not None:
             changes["epsilon"] = self.epsilon
         return improved.learner_config(arm, port_map, **changes)
 
     def pbt(self, population: int):
         """The PBT settings of population ``population``."""
-        return improved.improved_pbt(population, members=self.members)
+        return improved.improved_pbt(population, members=self.members, ranking=self.ranking)
 
 
 def units_of(spec: ExperimentSpec) -> list[tuple[str, str, list]]:
@@ -146,6 +150,7 @@ def _spec_record(spec: ExperimentSpec, env) -> dict:
                      "water_cells": int(np.asarray(pm.water).sum()), "wind": spec.wind, "wind_seed": spec.wind_seed,
                      "collision": spec.collision, "expansion_depth": env.unwrapped.expansion_depth},
             "configs": {arm: json.loads(spec.config(arm, pm).to_json()) for arm in spec.arms},
+            "help": {arm: HELP_LABELS[help_of(spec.config(arm, pm))] for arm in spec.arms},
             "pbt": {f"pop{p}": dataclasses.asdict(spec.pbt(p)) for p in range(spec.populations)}}
 
 
@@ -211,15 +216,19 @@ def _resumed_or_new(out: Path, record: dict, prov: dict, fresh: bool) -> dict:
 def _run_unit(spec: ExperimentSpec, env, arm: str, seeds: list, path: Path, checkpoint_every: int,
               progress: bool) -> dict:
     """Train one unit (checkpointed at ``path``, resumed from it) and return its record for the results file."""
+    import os
+
     pm = env.unwrapped.port_map
     cfg = spec.config(arm, pm)
-    t0 = time.perf_counter()
+    load = [round(x, 2) for x in os.getloadavg()]
+    t0, c0 = time.perf_counter(), time.process_time()
     trained = improved.train(env, arm, seeds, config=cfg, pbt=spec.pbt(seeds[0]) if arm == "improved" else None,
                              progress=progress, checkpoint_path=path, checkpoint_every=checkpoint_every,
                              resume=True)
     agent = trained.agent  # a stacked DQN, or a PBT population: the same Learner protocol
     unit = {"arm": arm, "seeds": agent.seeds, "wall": round(time.perf_counter() - t0, 2),
-            "seconds": round(agent.seconds, 2), "histories": [_compact(h) for h in agent.histories]}
+            "seconds": round(agent.seconds, 2), "cpu_seconds": round(time.process_time() - c0, 2),
+            "load": {"start": load, "end": [round(x, 2) for x in os.getloadavg()]}, "histories": [_compact(h) for h in agent.histories]}
     if arm == "improved":
         unit["pbt"] = {k: trained.extra[k] for k in ("lineage", "lr_history", "eval_history")}
     return unit

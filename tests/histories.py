@@ -33,6 +33,11 @@ FIXTURE = Path(__file__).resolve().parent / "data" / "histories.json"
 WALL_CLOCK = ("charts/SPS", "eval/seconds")
 
 
+#: The improved learner's shared settings when the fixture was written (``improved.BASE`` then).
+MLP_WITH_CHART_Q = {"hidden": (128, 128), "batch_size": 64, "buffer_size": 300_000, "updates_per_iteration": 2,
+                    "target_update_period": 250, "epsilon_fraction": 0.05, "potential": "chart_q", "shaping": 1.0,
+                    "start_share": 0.5, "eval_every": 5_000}
+
 def fingerprint() -> dict:
     """The machine and builds whose arithmetic the histories depend on (no host names or paths)."""
     import torch
@@ -88,7 +93,7 @@ def cases() -> dict:
     from portdock import PortDockingEnv, world
     from portdock.learn.dqn import DQN
     from portdock.learn.presets import book_config
-    from portdock.learn.improved import improved_pbt, learner_config, train
+    from portdock.learn.improved import ARM_CHANGES, improved_pbt, train
     from portdock.learn.pbt import PBT
     from portdock.learn.qlearner import train_q_learning
     from portdock.learn.qlearning import QLearningConfig
@@ -122,16 +127,20 @@ def cases() -> dict:
         result["initial_q"] = initial.tolist()
         out[name] = result
 
-    members = learner_config("improved", env.unwrapped.port_map, total_steps=1_600, learning_starts=200,
-                             eval_every=400, n_envs=4, hidden=(32, 32), buffer_size=4_000)
+    # the improved learner as it was when the fixture was written: the MLP with the chart's
+    # action values (the default is now the table from the reward alone), Adam, PBT over [1e-4, 1e-3]
+    members = book_config(**{**MLP_WITH_CHART_Q, **ARM_CHANGES["improved"], "total_steps": 1_600,
+                             "learning_starts": 200, "eval_every": 400, "n_envs": 4, "hidden": (32, 32),
+                             "buffer_size": 4_000})
     for ranking in ("returns", "exact"):
-        pop = PBT(env, members, improved_pbt(seed=2, members=4, interval=60, ranking=ranking))
+        pop = PBT(env, members, improved_pbt(seed=2, members=4, interval=60, ranking=ranking, lr_range=(1e-4, 1e-3)))
         pop.run(progress=False)
         out[f"pbt_{ranking}"] = {"histories": [_plain(h) for h in pop.histories],
                                  "weights": _weights_digest(pop.agent), "lineage": pop.lineage,
                                  "lr_history": pop.lr_history, "eval_history": pop.eval_history,
                                  "schedule": pop.schedule_of(pop.best_member())}
-    trained = train(env, "improved", seeds=4, config=members, pbt=improved_pbt(seed=4, members=3, interval=60),
+    trained = train(env, "improved", seeds=4, config=members,
+                    pbt=improved_pbt(seed=4, members=3, interval=60, lr_range=(1e-4, 1e-3)),
                     stop="best", progress=False)
     out["improved_train"] = {"histories": [_plain(h) for h in trained.histories], "best": trained.best,
                              "policies": np.asarray(trained.policies).tolist(),

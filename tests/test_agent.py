@@ -201,3 +201,32 @@ def test_a_given_scorer_is_the_one_that_scores_the_history():
     assert n_evals >= 2 and len(calls) == 2 * n_evals  # every evaluation of both learners, through it
     np.testing.assert_array_equal(calls[-1], agent.greedy_policies()[1])
     assert agent.histories[1]["eval/score"][-1] == real(calls[-1]).score.tolist()
+
+
+def test_duplicates_counts_each_entrys_state_action_in_its_own_row():
+    """Row 0 draws (3, 1) three times and (3, 2) once; row 1 draws four different pairs."""
+    from portdock.learn.dqn import duplicates
+
+    states = np.array([[3, 3, 3, 3], [1, 2, 3, 4]])
+    actions = np.array([[1, 1, 2, 1], [0, 0, 0, 0]])
+    np.testing.assert_array_equal(duplicates(states, actions), [[3, 3, 1, 3], [1, 1, 1, 1]])
+
+
+def test_a_table_learner_moves_a_value_drawn_k_times_by_the_mean_of_its_errors():
+    """One transition fills the minibatch: its value moves α of the way to its target, not kα."""
+    from portdock.learn.dqn import DQN
+
+    env = PortDockingEnv(world.training_harbour(), wind="none", expansion_depth=0)
+    cfg = book_config(network="table", hidden=(), optimizer="sgd", learning_rate=0.5 * 8, batch_size=8,
+                      huber_delta=100.0, shaping=0.0, prioritized=False, n_envs=1, learning_starts=1,
+                      buffer_size=16, max_grad_norm=1e9, target="none", gamma=0.0)
+    agent = DQN(env, cfg, seeds=[0])
+    obs, _ = env.reset(seed=0)
+    s, a = int(obs), 1
+    nxt, r, term, trunc, _ = env.step(a)
+    agent.replay.add(np.array([[s]]), np.array([[a]]), np.array([[r]], dtype=np.float32), np.array([[int(nxt)]]),
+                     np.array([[term]]))
+    before = agent.action_values()[0, s, a]
+    agent.update()
+    after = agent.action_values()[0, s, a]
+    assert after - before == pytest.approx(0.5 * (r - before), rel=1e-5)

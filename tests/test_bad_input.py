@@ -32,7 +32,7 @@ from conftest import serpentine
 from portdock.cli import main
 
 #: A tiny learner, so that the runs the tests make take a second or two.
-TINY = {"hidden": [8], "n_envs": 4, "batch_size": 16, "learning_starts": 64, "eval_every": 500,
+TINY = {"network": "mlp", "hidden": [8], "n_envs": 4, "batch_size": 16, "learning_starts": 64, "eval_every": 500,
         "buffer_size": 2000, "updates_per_iteration": 1}
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -268,6 +268,12 @@ CASES = [
          lambda s: [*TRAIN, "--checkpoint-dir", "run", "--config", s.config({"max_grad_norm": -1})]),
     case("config-hidden-not-a-list", ("--config", "hidden must be a tuple"),
          lambda s: [*TRAIN, "--checkpoint-dir", "run", "--config", s.config({"hidden": 5})]),
+    case("config-unknown-network", ("--config", "network must be one of 'mlp', 'table'", "'cnn'"),
+         lambda s: [*TRAIN, "--checkpoint-dir", "run", "--config", s.config({"network": "cnn"})]),
+    case("config-table-with-hidden-layers", ("--config", "the table network has no hidden layers"),
+         lambda s: [*TRAIN, "--checkpoint-dir", "run", "--config", s.config({"hidden": [8]})]),
+    case("potential-unknown", ("--potential", "invalid choice"), lambda s: [*TRAIN, "--checkpoint-dir", "run",
+                                                                           "--potential", "oracle"]),
     case("config-replay-too-large", ("--config", "buffer_size", "available"),
          lambda s: [*TRAIN, "--checkpoint-dir", "run", "--config", s.config({"buffer_size": 10**12})]),
     case("config-not-utf8", ("--config", "cannot read"),

@@ -134,21 +134,50 @@ def test_max_episode_steps_sets_the_limit_of_scoring(tmp_path):
     assert json.loads(summary.read_text())["max_episode_steps"] == 50
 
 
-def test_the_preset_follows_the_size_of_the_port():
+def test_the_default_is_the_reward_alone_and_a_preset_follows_the_size_of_the_port():
     from portdock.cli import build_parser, config_from_args as _config, load_map as _load_map
+    from portdock.learn import improved
+    from portdock.learn.config import help_of
     from portdock.learn.presets import book_config, large_port_config
 
     def config(*argv):
         args = build_parser().parse_args(["plan", *argv])
         return _config(args, _load_map(args))
 
-    assert config("--map", "training").hidden == book_config().hidden
-    big = config("--map", "bundled")
+    default = config("--map", "bundled")
+    assert default == improved.learner_config("ddqn_per", _load_map(build_parser().parse_args(["plan"])))
+    assert (default.network, help_of(default), default.exploring_starts) == ("table", "none", False)
+    assert help_of(config("--map", "training", "--potential", "chart_q")) == "chart_q"
+    assert help_of(config("--map", "training", "--learner", "improved", "--potential", "distance")) == "distance"
+    assert config("--map", "training", "--preset", "auto").hidden == book_config().hidden
+    big = config("--map", "bundled", "--preset", "auto")
     assert (big.hidden, big.batch_size, big.updates_per_iteration) == (
         large_port_config().hidden, large_port_config().batch_size, large_port_config().updates_per_iteration)
+    assert help_of(big) == "chart"  # the chapters' presets are shaped by the chart: a labelled help
     assert config("--map", "bundled", "--preset", "small").hidden == book_config().hidden
     assert config("--map", "training", "--preset", "large", "--steps", "500").total_steps == 500
     assert config("--map", "training", "--max-episode-steps", "800").max_episode_steps == 800
+
+
+def test_plan_says_which_help_and_which_discount_it_used(tmp_path, capsys):
+    """Generated port 10004 under medium wind: the optimum of gamma = 0.99 loiters (score 0.39),
+    that of 0.995 docks; plan picks 0.995 and says so, and names the help, on stderr and in the JSON."""
+    from portdock import world
+
+    port = tmp_path / "p.txt"
+    port.write_text(world.generate(10004, 20, 28).to_ascii())
+    summary = tmp_path / "s.json"
+    main(["plan", "--map", str(port), "--wind", "medium", "--collision", "-50", "--steps", "2000", "--no-progress",
+          "--json", str(summary)])
+    err = capsys.readouterr().err
+    assert "help: no help: the environment's reward alone" in err and "discount gamma = 0.995" in err
+    data = json.loads(summary.read_text())
+    assert (data["help"], data["gamma"]) == ("none", 0.995)
+    main(["plan", "--map", "training", "--potential", "distance", "--steps", "2000", "--no-progress",
+          "--json", str(summary)])
+    err = capsys.readouterr().err
+    assert "help: help from the map's geometry" in err and "discount" not in err
+    assert (json.loads(summary.read_text())["help"], json.loads(summary.read_text())["gamma"]) == ("distance", 0.99)
 
 
 def test_learner_memory_counts_the_replay_and_its_tree():
@@ -180,7 +209,7 @@ def test_a_resumed_run_keeps_its_own_episode_limit(tmp_path):
     port = tmp_path / "snake.txt"
     port.write_text(serpentine(450))
     config = tmp_path / "tiny.json"
-    config.write_text(json.dumps({"hidden": [8], "n_envs": 4, "batch_size": 16, "learning_starts": 64,
+    config.write_text(json.dumps({"network": "mlp", "hidden": [8], "n_envs": 4, "batch_size": 16, "learning_starts": 64,
                                   "eval_every": 500, "buffer_size": 1000}))
     run = ["train", "--map", str(port), "--no-progress", "--checkpoint-dir", str(tmp_path / "run")]
     assert main([*run, "--steps", "500"]) == 2  # 450 steps away, beyond the default 400

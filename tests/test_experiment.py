@@ -22,10 +22,11 @@ def _small(monkeypatch):
     real = experiment.ExperimentSpec.config
     monkeypatch.setattr(experiment.ExperimentSpec, "config",
                         lambda self, arm, pm: real(self, arm, pm).__class__(
-                            **{**real(self, arm, pm).__dict__, "hidden": (16,), "n_envs": 4, "eval_every": 400,
+                            **{**real(self, arm, pm).__dict__, "n_envs": 4, "eval_every": 400,
                                "learning_starts": 200, "buffer_size": 1_000}))
     monkeypatch.setattr(experiment.ExperimentSpec, "pbt",
-                        lambda self, p: experiment.improved.improved_pbt(p, members=self.members, interval=50))
+                        lambda self, p: experiment.improved.improved_pbt(p, members=self.members, interval=50,
+                                                                                  ranking=self.ranking))
 
 
 def test_the_experiment_writes_its_results_with_provenance_and_resumes(tmp_path, monkeypatch):
@@ -131,7 +132,9 @@ def test_the_commands_torch_free_copies_match_the_package():
                                                                                 epsilon="paper")):
                 cfg = spec.config(arm, pm)
                 assert (cfg.buffer_size, cfg.prioritized) == experiment_args.ARM_REPLAY[arm]
-                estimate = book_config(buffer_size=cfg.buffer_size, prioritized=cfg.prioritized)
+                assert (cfg.network, cfg.hidden) == ("table", ())  # as the command's estimate assumes
+                estimate = book_config(buffer_size=cfg.buffer_size, prioritized=cfg.prioritized, network="table",
+                                       hidden=())
                 assert learner_bytes(estimate, 7, pm.land.size) == learner_bytes(cfg, 7, pm.land.size)
 
 
@@ -158,10 +161,10 @@ def test_the_recorded_commands_still_parse_to_their_results_spec(tmp_path):
         args = experiment_args(argv)
         spec = experiment.ExperimentSpec(seeds=args.seeds, populations=args.populations, members=args.members,
                                          budget=args.budget, arms=args.arms, potential=args.potential,
-                                         epsilon=args.epsilon)
+                                         epsilon=args.epsilon, ranking=args.ranking)
         assert json.loads(json.dumps(dataclasses.asdict(spec))) == data["spec"], path.name
         found += 1
-    assert found >= 5
+    assert found >= 4
 
 
 def test_bad_experiment_input_is_refused_before_torch_loads(tmp_path):

@@ -10,22 +10,32 @@ from portdock.learn import improved, table2
 from portdock.learn.cache import AgentCache
 
 TABLE_II_NAMES = {"minibatch", "replay memory size", "discount factor", "initial learning rate",
-                  "initial exploration", "iterations in model update", "parallel nodes", "α", "β"}
+                  "initial exploration", "iterations in model update", "parallel nodes", "α", "β",
+                  "Q-network", "optimizer", "Huber threshold"}
 
 
 def test_table_ii_names_every_value_and_says_why_where_changed():
+    import sys
+    from pathlib import Path
+
+    sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "benchmarks"))
+    from reward_alone import VARIANTS
+
     assert {row.parameter for row in table2.TABLE_II} == TABLE_II_NAMES
     for row in table2.TABLE_II:
         assert row.why and (row.kept == (row.paper == row.here) or row.parameter == "parallel nodes")
+        assert set(row.measured) <= set(VARIANTS), row.parameter
     cfg, pbt = improved.learner_config("improved"), improved.improved_pbt()
     rows = {r.parameter: r for r in table2.TABLE_II}
-    assert str(cfg.batch_size) == rows["minibatch"].here
-    assert cfg.alpha == cfg.beta == 0.5 and cfg.epsilon_start == 1.0
+    assert str(cfg.batch_size) == rows["minibatch"].here and cfg.updates_per_iteration * cfg.batch_size == 32 * cfg.n_envs
+    assert cfg.alpha == cfg.beta == 0.5 and cfg.epsilon_start == 1.0 and cfg.epsilon_end == 0.1
     assert f"{cfg.buffer_size:,}".replace(",", " ") == rows["replay memory size"].here
-    assert str(cfg.gamma) == rows["discount factor"].here
+    assert str(cfg.gamma) == rows["discount factor"].here and str(cfg.huber_delta) == "100.0"
+    assert (cfg.network, cfg.optimizer, cfg.learning_rate / cfg.batch_size) == ("table", "sgd", 0.5)
     assert pbt.members == 10 and pbt.truncation == 0.2 and pbt.perturb == (0.8, 1.2) and pbt.eval_episodes == 10
-    assert pbt.lr_range == (1e-4, 1e-3) and rows["initial learning rate"].here == "1e-4 .. 1e-3"
-    assert pbt.ranking == "returns" and f"{pbt.interval:,}".replace(",", " ") == rows["iterations in model update"].here
+    assert pbt.lr_range == (0.25 * 64, 0.75 * 64) and rows["initial learning rate"].here == "α 0.25 .. 0.75"
+    assert pbt.ranking == "returns" and rows["iterations in model update"].here == \
+        f"{pbt.interval:,} and {cfg.target_update_period}".replace(",", " ")
 
 
 def test_the_arms_differ_only_in_what_the_paper_changes():
@@ -44,9 +54,29 @@ def test_unknown_learner_is_one_clear_line():
 
 def test_budget_grows_with_the_water_cells():
     small, marina = world.training_harbour(), world.bundled()
-    assert improved.default_budget(small) == 60_000 + 100 * int(small.water.sum())
-    assert improved.default_budget(marina) > improved.default_budget(small)
+    assert improved.default_budget(small) == 300_000  # the floor: 149 water cells
+    assert improved.default_budget(marina) == 200 * 2_540 == 200 * int(marina.water.sum())
     assert improved.learner_config("dqn", marina).total_steps == improved.default_budget(marina)
+
+
+def test_the_discount_is_the_first_whose_optimum_is_near_optimal():
+    """On the marina the optimum of gamma = 0.99 is near-optimal (0.9986); on generated port 10004
+    under medium wind it loiters (0.385) while that of 0.995 docks (0.9995)."""
+    assert improved.choose_gamma(improved.paper_task()) == 0.99
+    small = improved.paper_task(world.generate(10004, 20, 28))
+    assert improved.choose_gamma(small) == 0.995
+    assert improved.choose_gamma(small, candidates=(0.99,)) == 0.99  # none is: the last candidate
+    assert improved.port_config("improved", small).gamma == 0.995
+    assert improved.port_config("improved", small, gamma=0.9).gamma == 0.9  # a given gamma is kept
+
+
+def test_the_default_learns_from_the_reward_alone():
+    from portdock.learn.config import HELP, help_of
+
+    for arm in improved.LEARNERS:
+        cfg = improved.learner_config(arm)
+        assert help_of(cfg) == "none" and cfg.network == "table" and not cfg.exploring_starts
+    assert help_of(improved.learner_config("improved", **HELP["chart_q"])) == "chart_q"
 
 
 def test_paper_task_is_the_marina_under_medium_wind_with_the_rule_and_a_large_collision_penalty():
@@ -57,7 +87,7 @@ def test_paper_task_is_the_marina_under_medium_wind_with_the_rule_and_a_large_co
 
 
 def _tiny(**kw):
-    base = dict(total_steps=1_200, learning_starts=200, eval_every=400, n_envs=4, hidden=(16,), buffer_size=2_000)
+    base = dict(total_steps=1_200, learning_starts=200, eval_every=400, n_envs=4, buffer_size=2_000)
     return improved.learner_config("improved", **{**base, **kw})
 
 

@@ -27,15 +27,37 @@ def test_the_table_reads_the_known_counts_of_a_results_file():
     rows = tool.rows()
     ports = [r for r in rows if r[4] == "`results/unseen_ports.json`"]
     data = json.loads((ROOT / "results" / "unseen_ports.json").read_text())["ports"].values()
-    assert ports == [(f"{len(data)} generated ports, CLI defaults (the chart's action values)", "improved learner",
+    helps = tool._help({p.get("help") for p in data})
+    which = f"{len(data)} generated ports" + ("" if len(data) == 20 else " (of 20; resume to run the rest)")
+    assert ports == [(f"{which}, CLI defaults, {helps}", "improved learner",
                       f"{sum(p['reached'] for p in data)} of {len(data)} ports", "-", "`results/unseen_ports.json`")]
-    assert {r[4] for r in rows} >= {f"`results/{n}.json`" for n in ("paper_experiment", "eq7", "help_none")}
-    main = json.loads((ROOT / "results" / "paper_experiment.json").read_text())
-    pops = main["spec"]["populations"]
-    improved = [r for r in rows if r[1] == "improved" and r[4] == "`results/paper_experiment.json`"]
-    assert len(improved) == 1 and improved[0][2].endswith(f" members of {pops} population" + ("s" if pops > 1 else ""))  # never pooled unnamed
+    assert {r[4] for r in rows} >= {f"`results/{n}.json`" for n in ("paper_experiment", "help_chart_q", "eq7")}
+    for name in ("paper_experiment", "help_chart_q"):  # every row names its help; the improved learner per population
+        main = json.loads((ROOT / "results" / f"{name}.json").read_text())
+        pops, file_rows = main["spec"]["populations"], [r for r in rows if r[4] == f"`results/{name}.json`"]
+        assert file_rows and all("help `" in r[0] for r in file_rows)
+        improved = [r for r in file_rows if r[1] == "improved"]
+        assert len(improved) == 1 and improved[0][2].endswith(f" of {pops} populations (first member)")  # never pooled
+    assert "help `none`: reward alone" in [r for r in rows if r[4] == "`results/paper_experiment.json`"][0][0]
+    assert "help `chart_q`" in [r for r in rows if r[4] == "`results/help_chart_q.json`"][0][0]
     text = f"before\n{tool.BEGIN}\nold\n{tool.END}\nafter"
     assert tool.replace(text, "NEW") == "before\nNEW\nafter"
+
+
+def test_the_table_names_each_files_command_and_machine():
+    tool = _tool()
+    table = tool.table()
+    for name in [n for n, _, _ in tool.EXPERIMENTS] + tool.OTHERS:
+        prov = json.loads((ROOT / "results" / f"{name}.json").read_text())["provenance"]
+        line = next(line for line in table.splitlines() if line.startswith(f"- `results/{name}.json`: "))
+        assert f"`{prov['command']}`" in line and f"{prov['machine']['cores']} cores" in line
+
+
+def test_the_tool_reads_another_folder_but_writes_only_from_results(tmp_path, capsys):
+    tool = _tool()
+    assert tool.main(["--results", str(tmp_path / "nope")]) == 2
+    assert tool.main(["--write", "--results", str(tmp_path)]) == 2
+    assert "results/ only" in capsys.readouterr().err
 
 
 def test_the_readme_is_short_and_its_package_example_runs(capsys):

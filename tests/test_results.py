@@ -64,8 +64,8 @@ def test_committed_results_match_the_learning_code():
     # results computed by other learning code must be recomputed, not left in the book
     assert (RESULTS / "paper_experiment.json").is_file(), "results/paper_experiment.json is missing"
     files = [RESULTS / "paper_experiment.json", *sorted(RESULTS.glob("help_*.json")), *sorted(RESULTS.glob("eq7.json")),
-             *sorted(RESULTS.glob("unseen_ports.json"))]
-    assert len(files) == 6
+             *sorted(RESULTS.glob("pbt_exact.json")), *sorted(RESULTS.glob("unseen_ports.json"))]
+    assert len(files) == 5  # the main experiment, the chart_q condition, eq. (7), the oracle's PBT, the unseen ports
     for path in files:
         data = json.loads(path.read_text())
         assert data["provenance"]["source_hash"] == source_hash(), (

@@ -46,7 +46,7 @@ def test_an_ignored_signal_is_left_alone_unless_the_program_claims_it(default_si
 
 
 def _tiny(**kw):
-    base = dict(total_steps=1_200, learning_starts=200, eval_every=400, n_envs=4, hidden=(16,), buffer_size=2_000)
+    base = dict(total_steps=1_200, learning_starts=200, eval_every=400, n_envs=4, buffer_size=2_000)
     return improved.learner_config("improved", **{**base, **kw})
 
 

@@ -198,15 +198,19 @@ def _add_learner_args(sp) -> None:
     sp.add_argument("--seed", type=_seed, default=None, help="training seed (default 0)")
     sp.add_argument("--steps", type=_positive_int, default=None,
                     help="a fixed training budget in env steps (default: train until near-optimal on the exact "
-                         "score, at most 60 000 + 100 per water cell)")
+                         "score, at most 200 per water cell and at least 300 000)")
     sp.add_argument("--learner", choices=["improved", "dqn", "ddqn", "ddqn_per"], default=None,
-                    help="the learner, with portdock.learn.improved's settings: 'improved' (the paper's: Double DQN "
-                         "+ PER + the dynamic epsilon of eq. (7) + PBT of 10 members), 'dqn', 'ddqn', 'ddqn_per'; "
-                         "default: Double DQN + PER with --preset's settings")
+                    help="the learner, with portdock.learn.improved's settings (the table network, the reward "
+                         "alone): 'improved' (the paper's: Double DQN + PER + the dynamic epsilon of eq. (7) + PBT "
+                         "of 10 members), 'dqn', 'ddqn', 'ddqn_per' (default)")
+    sp.add_argument("--potential", choices=["none", "distance", "chart", "chart_q"], default=None,
+                    help="help for the learner (default none: the environment's reward alone): 'distance' shapes "
+                         "by the water distance to the berth (the map's geometry); 'chart' shapes by, and "
+                         "'chart_q' adds, the windless chart's optimal values (help from a solved model)")
     sp.add_argument("--preset", choices=["auto", "small", "large"], default=None,
-                    help="learner settings: 'small' = book_config (the training harbour), 'large' = "
-                         f"large_port_config (the marina); 'auto' (default) picks 'large' above {LARGE_WATER} "
-                         "water cells")
+                    help="the chapters' settings instead: 'small' = book_config (the training harbour), 'large' = "
+                         f"large_port_config (the marina), 'auto' picks 'large' above {LARGE_WATER} water cells; "
+                         "they shape by the chart (help from a solved model) and start episodes anywhere")
     sp.add_argument("--max-cells", type=_whole(1, 10**9, "a number of grid cells"), default=MAX_EXACT_CELLS,
                     help=f"largest grid planned exactly (default {MAX_EXACT_CELLS}: a 400 x 400 grid, about a "
                          "minute per exact solve); larger grids are refused with the --block that fits")
@@ -264,7 +268,10 @@ def _add_experiment_args(p) -> None:
     p.add_argument("--arms", default=",".join(EXPERIMENT_ARMS),
                    help=f"comma-separated arms, each at most once (default all: {','.join(EXPERIMENT_ARMS)})")
     p.add_argument("--potential", choices=["chart_q", "chart", "distance", "none"], default=None,
-                   help="the help from the chart (default the preset's)")
+                   help="help for the learners (default none: the environment's reward alone; chart_q: the labelled condition of residual learning on the windless plan)")
+    p.add_argument("--ranking", choices=["returns", "exact"], default="returns",
+                   help="what PBT ranks members by: 'returns' (default; the paper's Eval, episodes from the map's "
+                        "own starts) or 'exact' (the oracle's exact score: what PBT could do at best)")
     p.add_argument("--epsilon", choices=["linear", "exponential", "paper"], default=None,
                    help="the ε schedule of every arm (default each arm's own: eq. (7) for the improved learner)")
     p.add_argument("--quick", action="store_true",

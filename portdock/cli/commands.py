@@ -62,6 +62,7 @@ def _train(args, task: Task, argv):
     """
     from ..files import remove_stale_temporaries
     from ..learn import improved
+    from ..learn.config import HELP_LABELS, help_of
     from ..learn.runs import Interrupted, signal_guard
 
     env, path = task.env, task.checkpoint
@@ -73,6 +74,11 @@ def _train(args, task: Task, argv):
     auto = args.steps is None and not resume  # the port's budget: stop once near-optimal
     seed = args.seed if args.seed is not None else 0
     found = {}
+    config = task.config
+    if not resume:
+        config = _with_port_gamma(args, env, config)
+        print(f"portdock: help: {HELP_LABELS[help_of(config)]} (--potential sets it)",
+              file=sys.stderr)
 
     def on_start(runner) -> None:
         found["until"] = args.steps if args.steps is not None else runner.config.total_steps
@@ -80,13 +86,13 @@ def _train(args, task: Task, argv):
                                                                      runner.config.max_episode_steps)
         if auto:
             print(f"portdock: training until near-optimal on the exact score (3 evaluations in a row), at most "
-                  f"{found['until']:,} env steps (60 000 + 100 per water cell); --steps sets a fixed budget",
+                  f"{found['until']:,} env steps (200 per water cell, at least 300 000); --steps sets a fixed budget",
                   file=sys.stderr)
 
     with signal_guard(claim=True):  # the command line owns its signals, even where it inherited them ignored
         try:
             trained = improved.train(
-                env, task.learner, None if resume else [seed], config=None if resume else task.config,
+                env, task.learner, None if resume else [seed], config=None if resume else config,
                 until=args.steps if resume else None, stop="best" if auto else "none",
                 progress=not args.no_progress, checkpoint_path=path,
                 checkpoint_every=args.checkpoint_every if path is not None else None, resume=resume,
@@ -100,6 +106,24 @@ def _train(args, task: Task, argv):
             raise CLIError(f"--resume: cannot continue from {path} ({type(err).__name__}: {err}); "
                            "train afresh in another --checkpoint-dir") from None
     return trained, found["optimal_success"], found["until"]
+
+
+def _with_port_gamma(args, env, config):
+    """``config`` with the discount :func:`portdock.learn.improved.choose_gamma` picks for the port.
+
+    Only where nothing set γ: a ``--config`` file or ``--preset`` keeps its own. Says so on
+    stderr when it is not the default 0.99.
+    """
+    from ..learn import improved
+    from .task import _config_fields
+
+    if args.preset is not None or "gamma" in _config_fields(args):
+        return config
+    gamma = improved.choose_gamma(env, horizon=config.max_episode_steps)
+    if gamma != config.gamma:
+        print(f"portdock: discount gamma = {gamma}: with {config.gamma} the optimum of the discounted objective "
+              "is not near-optimal on this port's undiscounted score", file=sys.stderr)
+    return dataclasses.replace(config, gamma=gamma)
 
 
 def plan(args, task: Task, argv) -> int:
@@ -119,6 +143,7 @@ def plan(args, task: Task, argv) -> int:
     agent = trained.agent
     env, horizon = task.env, agent.config.max_episode_steps
     from ..exact.evaluation import first_near_optimal
+    from ..learn.config import HELP_LABELS, help_of
 
     best = trained.best  # the member near-optimal first, else the best final score
     policy = trained.policies[best]
@@ -146,6 +171,8 @@ def plan(args, task: Task, argv) -> int:
         "optimal_success_probability": optimal_success,
         "env_steps": int(agent.step), "seconds": round(seconds, 2),
         "learner": task.learner, "member": best, "members": agent.members,
+        "help": help_of(agent.config), "help_label": HELP_LABELS[help_of(agent.config)],
+        "gamma": agent.config.gamma,
         "near_optimal": first_near_optimal(agent.histories[best]) is not None,
     }
     if args.json:
@@ -217,7 +244,8 @@ def experiment_command(args, command_line) -> int:
 
         torch.set_num_threads(1)
         spec = ExperimentSpec(seeds=args.seeds, populations=args.populations, members=args.members,
-                              budget=args.budget, arms=args.arms, potential=args.potential, epsilon=args.epsilon)
+                              budget=args.budget, arms=args.arms, potential=args.potential, epsilon=args.epsilon,
+                              ranking=args.ranking)
         t0 = time.perf_counter()
         results = run_experiment(spec, args.out, args.checkpoint_every, progress=not args.no_progress,
                                  argv=command_line, fresh=args.fresh)

@@ -99,7 +99,7 @@ def _check_same_settings(out: Path, recorded, args) -> None:
     """
     if not isinstance(recorded, dict):
         return
-    for name in ("seeds", "populations", "members", "budget", "arms", "potential", "epsilon"):
+    for name in ("seeds", "populations", "members", "budget", "arms", "potential", "epsilon", "ranking"):
         value = list(args.arms) if name == "arms" else getattr(args, name)
         if name in recorded and recorded[name] != value:
             given = f"leaving out --{name}" if value is None else _flag_text(name, value, args)
@@ -156,7 +156,8 @@ def _check_memory(args) -> None:
     for arm in args.arms:
         name, count = ("members", args.members) if arm == "improved" else ("seeds", args.seeds)
         buffer_size, prioritized = ARM_REPLAY[arm]
-        each = learner_bytes(book_config(buffer_size=buffer_size, prioritized=prioritized), 1, port_map.land.size)
+        each = learner_bytes(book_config(buffer_size=buffer_size, prioritized=prioritized, network="table", hidden=()),
+                             1, port_map.land.size)
         if count * each > room:
             fit = room // each
             raise CLIError(f"{_flag_text(name, count, args)}: {count_text(count)} "

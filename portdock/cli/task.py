@@ -111,16 +111,19 @@ def config_from_args(args, port_map, fields=None):
     fields = _config_fields(args) if fields is None else fields  # a file that is not JSON: before torch loads
     from ..learn.presets import book_config, large_port_config
 
-    preset = args.preset or "auto"
-    large = preset == "large" or (preset == "auto" and port_map.water.sum() > LARGE_WATER)
-    if getattr(args, "learner", None) is not None:
+    if getattr(args, "learner", None) is not None and args.preset is not None:
+        raise CLIError("--preset applies to the default learner only; drop it or drop --learner")
+    if args.preset is not None:  # the chapters' settings, shaped by the chart (help from a solved model)
+        large = args.preset == "large" or (args.preset == "auto" and port_map.water.sum() > LARGE_WATER)
+        cfg = large_port_config() if large else book_config()
+    else:  # the reward alone, unless --potential names a help
         from ..learn import improved
 
-        if args.preset is not None:
-            raise CLIError("--preset applies to the default learner only; drop it or drop --learner")
-        cfg = improved.learner_config(args.learner, port_map)
-    else:
-        cfg = large_port_config() if large else book_config()
+        cfg = improved.learner_config(getattr(args, "learner", None) or DEFAULT_LEARNER, port_map)
+    if getattr(args, "potential", None) is not None:
+        from ..learn.config import HELP
+
+        cfg = dataclasses.replace(cfg, **HELP[args.potential])
     if fields:
         try:
             cfg = dataclasses.replace(cfg, **fields)  # DQNConfig checks every value
@@ -152,7 +155,8 @@ def learner_bytes(cfg, members: int, n_states: int) -> int:
     per_member = 29 * n
     if cfg.prioritized:
         per_member += 16 * (1 << max(n - 1, 0).bit_length())
-    return 2 * members * per_member + 200 * members * cfg.n_envs + 16 * members * n_states
+    table = 48 * members * n_states if getattr(cfg, "network", "mlp") == "table" else 0  # values, target, gradient
+    return 2 * members * per_member + 200 * members * cfg.n_envs + 16 * members * n_states + table
 
 
 def _check_resources(args, port_map, cfg) -> None:
@@ -182,8 +186,11 @@ def _check_resources(args, port_map, cfg) -> None:
 def _preset_buffer(args, port_map) -> int:
     from ..learn.presets import book_config, large_port_config
 
-    preset = args.preset or "auto"
-    large = preset == "large" or (preset == "auto" and port_map.water.sum() > LARGE_WATER)
+    if args.preset is None:
+        from ..learn import improved
+
+        return improved.learner_config(getattr(args, "learner", None) or DEFAULT_LEARNER, port_map).buffer_size
+    large = args.preset == "large" or (args.preset == "auto" and port_map.water.sum() > LARGE_WATER)
     return (large_port_config() if large else book_config()).buffer_size
 
 
@@ -210,7 +217,7 @@ def _check_clearance(args, port_map) -> None:
                            f"--min-clearance {math.floor(room * 100) / 100:g} or less")
 
 
-#: The learner the command line trains without ``--learner``: Double DQN + PER (with ``--preset``'s settings).
+#: The learner the command line trains without ``--learner``: Double DQN + PER (the reward alone; or ``--preset``'s settings).
 DEFAULT_LEARNER = "ddqn_per"
 #: The kind of checkpoint each learner writes (:meth:`DQN.save`, :meth:`PBT.save`).
 KINDS = {"portdock.learn.dqn": "a single learner", "portdock.learn.pbt": "a PBT population (--learner improved)"}

@@ -21,7 +21,7 @@ from ..validate import check_fields
 from .schedules import EPSILONS, epsilon_checks, epsilon_schedule
 from .targets import TARGETS
 
-__all__ = ["DQNConfig", "POTENTIALS", "FEATURES", "NETWORKS", "OPTIMIZERS"]
+__all__ = ["DQNConfig", "POTENTIALS", "FEATURES", "NETWORKS", "OPTIMIZERS", "HELP", "HELP_LABELS", "help_of"]
 
 #: The shaping potentials :class:`DQNConfig` knows (its ``potential`` field).
 POTENTIALS = ("distance", "chart", "chart_q")
@@ -43,6 +43,27 @@ _INTEGERS = {"batch_size": 1, "buffer_size": 1, "total_steps": 1, "n_envs": 1, "
 #: Fields that must be finite numbers.
 _NUMBERS = ("gamma", "learning_rate", "epsilon_start", "epsilon_end", "epsilon_fraction", "start_share", "alpha",
             "beta", "priority_eps", "shaping", "huber_delta", "max_grad_norm", "beta_end")
+
+
+#: The conditions a learner can be trained under, by the help it gets: name -> changes to :func:`portdock.learn.improved.base_config`.
+#: "none" is the default (the reward alone); "distance" shapes by the water distance to the berth
+#: (help from the map's geometry); "chart" shapes by the windless chart's optimal state values and
+#: "chart_q" adds its optimal action values to the network's output (help from a solved model).
+HELP = {"none": {"shaping": 0.0},
+        "distance": {"shaping": 1.0, "potential": "distance"},
+        "chart": {"shaping": 1.0, "potential": "chart"},
+        "chart_q": {"shaping": 1.0, "potential": "chart_q"}}
+
+#: What each condition of :data:`HELP` is, in words, for ``--help``, stderr and the JSON records.
+HELP_LABELS = {"none": "no help: the environment's reward alone",
+               "distance": "help from the map's geometry: shaping by the water distance to the berth",
+               "chart": "help from a solved model: shaping by the windless chart's optimal values",
+               "chart_q": "help from a solved model: residual learning on the windless plan's action values"}
+
+
+def help_of(config) -> str:
+    """The :data:`HELP` condition ``config`` trains under ("none" when it has no shaping)."""
+    return config.potential if config.shaping else "none"
 
 
 @dataclass(frozen=True)
@@ -155,7 +176,7 @@ class DQNConfig:
                 isinstance(h, (int, np.integer)) and not isinstance(h, bool) and h >= 1 for h in self.hidden)):
             raise ValueError(f"hidden must be a tuple of positive layer widths such as (64, 64), got {self.hidden!r}")
         if self.network == "table" and self.hidden:
-            raise ValueError(f"the table network has no hidden layers: give hidden=() with network='table', "
+            raise ValueError(f"the table network has no hidden layers: give hidden=() with network='table' (or network='mlp'), "
                              f"got hidden={self.hidden!r}")
         for holds, message in self._range_checks():
             if not holds:

@@ -47,8 +47,14 @@ from .shaping import shaping_terms
 from .starts import training_starts
 from .targets import bootstrapped_target
 
-__all__ = ["DQN", "train_dqn"]
+__all__ = ["DQN", "train_dqn", "duplicates"]
 
+
+
+def duplicates(states: np.ndarray, actions: np.ndarray) -> np.ndarray:
+    """``(M, B)``: how many entries of row ``m`` of the minibatch share each entry's state and action."""
+    key = states.astype(np.int64) * 8 + actions  # at most 8 actions
+    return (key[:, :, None] == key[:, None, :]).sum(axis=-1)
 
 class DQN(Learner):
     """``M`` DQN / Double DQN learners trained side by side, one per seed.
@@ -226,6 +232,11 @@ class DQN(Learner):
         ``δ_j = Q(s_j, a_j) - y_j``: its gradient by ``Q(s_j, a_j)`` is
         ``w_j clip(δ_j, ±huber_delta) / B``, and :meth:`NumpyQNetwork.backward` carries it
         to the weights (what ``loss.backward()`` would compute; a test checks they agree).
+        On the table network each of these is divided by how often its state-action is in
+        the minibatch (:func:`duplicates`): a value drawn ``k`` times moves by the step size
+        times the *mean* of its ``k`` errors, as eq. (1) would, not ``k`` times (with
+        prioritized replay on a small port one transition can fill a minibatch, and ``k``
+        steps of α = 0.5 overshoot its target).
         """
         cfg = self.config
         B, delta = cfg.batch_size, cfg.huber_delta
@@ -242,7 +253,10 @@ class DQN(Learner):
         y = self.td_targets(s.rewards, s.next_obs, s.terminated, q_all[:, B:] if online_next else None)  # line 10
         td = q - y
         grad_q = np.zeros((self.members, B, q_all.shape[-1]), dtype=np.float32)
-        grad_q[self._rows, batch, s.actions] = s.weights * np.clip(td, -delta, delta) / B  # importance-weighted
+        step = s.weights * np.clip(td, -delta, delta) / B  # importance-weighted
+        if cfg.network == "table":
+            step = step / duplicates(s.obs, s.actions)
+        grad_q[self._rows, batch, s.actions] = step
         self.net.backward(outputs, grad_q, self._grads)  # lines 12-13
         self.optimizer.clip_grad_norm_(cfg.max_grad_norm)  # per learner
         self.optimizer.step()  # line 14

@@ -38,12 +38,12 @@ import numpy as np
 
 from .dqn import DQN
 from .config import DQNConfig
-from .presets import book_config
+from .presets import REWARD_ALONE, book_config
 from ..exact.evaluation import first_near_optimal
 from .pbt import PBT, PBTConfig
 from .runs import Interrupted, write_record
 
-__all__ = ["LEARNERS", "PAPER_COLLISION", "paper_task", "base_config", "learner_config", "improved_pbt", "default_budget", "train", "train_cached", "Trained", "check_learner", "populations_for",
+__all__ = ["LEARNERS", "PAPER_COLLISION", "paper_task", "base_config", "learner_config", "improved_pbt", "default_budget", "train", "train_cached", "Trained", "check_learner", "populations_for", "choose_gamma", "port_config", "GAMMAS",
            "best_learner"]
 
 #: The arms, in the order the book shows them: name -> label.
@@ -77,24 +77,59 @@ def paper_task(port_map=None, wind: str = "medium", wind_seed: int = 0, collisio
                           expansion_depth=expansion_depth, rewards=Rewards(collision=collision))
 
 
-#: The settings every arm shares, as changes to :func:`portdock.learn.presets.book_config` (see TABLE_II):
-#: a (128, 128) network, 2 updates of 64 per step of the 16 episodes, a memory that keeps the
-#: whole budget, ε falling over the first 5 % of it, and the chart's help as windless action
-#: values (``potential="chart_q"``, chapter 8) with half the training episodes starting at the
-#: map's own starts (``start_share``) and half at random water cells.
-BASE = {"hidden": (128, 128), "batch_size": 64, "buffer_size": 300_000, "updates_per_iteration": 2,
-        "target_update_period": 250, "epsilon_fraction": 0.05, "potential": "chart_q", "shaping": 1.0,
-        "start_share": 0.5, "eval_every": 5_000}
-
+#: The settings every arm shares, as changes to :func:`portdock.learn.presets.reward_alone_config`
+#: (see TABLE_II): the table network stepped by SGD at α = 0.5, 8 updates of 64 per step of the
+#: 16 episodes, a memory that keeps the whole budget, ε falling from 1 to 0.1 over the first 5 %
+#: of it, episodes from the map's own starts, and **no help**: the environment's reward alone.
+#: The help of chapter 8 (``potential="chart_q"``, the windless plan's action values) is a
+#: labelled condition (:data:`portdock.learn.config.HELP`), never the default.
+BASE = dict(REWARD_ALONE)
 
 def default_budget(port_map) -> int:
-    """The training budget (env steps per learner) for a port: 60 000 + 100 per water cell.
+    """The training budget (env steps per learner) for a port: 200 per water cell, at least 300 000.
 
     A cap, not a target: the command line and :func:`train` with ``stop="best"`` stop as
-    soon as the learner counts as near-optimal on the exact score. The training harbour
-    (149 water cells) gets 74 900, the marina (2 540) 314 000.
+    soon as the learner counts as near-optimal on the exact score. The marina (2 540 water
+    cells) gets 508 000: the reward-alone learner needs a median of about 250 000 there
+    (``benchmarks/reward_alone.py``). Small ports get the floor: on a generated 20 x 28
+    port of 390 water cells under medium wind, Double DQN + PER from the reward alone
+    counted at 100 000 to 160 000 env steps (3 seeds), past a cap of 200 per water cell.
     """
-    return int(60_000 + 100 * int(np.asarray(port_map.water).sum()))
+    return int(max(300_000, 200 * int(np.asarray(port_map.water).sum())))
+
+
+#: The discounts :func:`choose_gamma` tries, in order.
+GAMMAS = (0.99, 0.995, 0.999)
+
+
+def choose_gamma(env, candidates=GAMMAS, horizon: int | None = None) -> float:
+    """The discount to train with on ``env``: the first of ``candidates`` whose optimum is near-optimal.
+
+    A learner maximizes the discounted return, but is scored on the undiscounted one. On
+    most ports the optimum of γ = 0.99 also docks near-optimally; on some small ones under
+    wind it does not (its optimum loiters: a long detour discounted away is worth less than
+    the drift penalties on the way), and no learner with that γ could count. This is chosen
+    before training, from the port's model, by value iteration (a choice of the objective,
+    not help to the learner: the learner never sees the values). The last candidate is
+    returned when none is near-optimal. ``horizon``: the time limit of the score.
+    """
+    from ..exact.evaluation import Scorer
+    from ..exact.values import q_value_iteration
+
+    env = env.unwrapped
+    scorer = Scorer(env, horizon=horizon)
+    for gamma in candidates:
+        if scorer(q_value_iteration(env, gamma).argmax(axis=1)).near_optimal:
+            return float(gamma)
+    return float(candidates[-1])
+
+
+def port_config(learner: str, env, **changes) -> DQNConfig:
+    """The default config of arm ``learner`` for the task ``env``: its port's budget, :func:`choose_gamma`'s γ."""
+    if "gamma" not in changes:
+        horizon = changes.get("max_episode_steps", DQNConfig.max_episode_steps)
+        changes["gamma"] = choose_gamma(env, horizon=horizon)
+    return learner_config(learner, env.unwrapped.port_map, **changes)
 
 
 def base_config(port_map=None, **changes) -> DQNConfig:
@@ -117,7 +152,8 @@ def learner_config(learner: str, port_map=None, **changes) -> DQNConfig:
 
 def improved_pbt(seed: int = 0, **changes) -> PBTConfig:
     """The improved learner's Population Based Training (see :data:`TABLE_II`)."""
-    base = dict(members=10, interval=1_250, truncation=0.2, perturb=(0.8, 1.2), lr_range=(1e-4, 1e-3),
+    lr = BASE["learning_rate"]
+    base = dict(members=10, interval=1_250, truncation=0.2, perturb=(0.8, 1.2), lr_range=(lr / 2, lr * 1.5),
                 eval_episodes=10, ranking="returns", seed=seed)
     return PBTConfig(**{**base, **changes})
 
@@ -176,7 +212,7 @@ def _seeds(seeds) -> list[int]:
 def _arguments(env, learner: str, config, seeds) -> tuple:
     """``(config, seeds)`` of :func:`train`: the arm's default config for the task's port, seeds as ints."""
     check_learner(learner)
-    config = learner_config(learner, env.unwrapped.port_map) if config is None else config
+    config = port_config(learner, env) if config is None else config
     return config, _seeds(seeds)
 
 

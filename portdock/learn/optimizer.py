@@ -117,8 +117,11 @@ class StackedSGD(_StackedOptimizer):
     0 does not move. On the table network (one value per state and action) a minibatch
     mean loss gives a sampled pair the gradient ``w_j δ_j / B``, so ``lr = α B`` moves a
     pair drawn once the share ``α`` of the way to its target, as eq. (1) does (chapter 3).
-    A pair drawn ``k`` times in one minibatch gets the sum of its ``k`` gradients and moves
-    ``k α`` of the way (past its target where ``k α > 1``), and the per-member gradient
+    A pair drawn ``k`` times in one minibatch gets the sum of its ``k`` gradients and would
+    move ``k α`` of the way (past its target where ``k α > 1``);
+    :meth:`portdock.learn.dqn.DQN.update` divides each by ``k``
+    (:func:`portdock.learn.dqn.duplicates`), so it moves ``α`` of the way to the mean of its
+    ``k`` targets. The per-member gradient
     clipping (:meth:`clip_grad_norm_`) can shorten a step. The memory layout and the
     clipping are :class:`StackedAdam`'s; a checkpoint holds the rates and step counts only.
     """

@@ -55,8 +55,8 @@ def large_port_config(**changes) -> DQNConfig:
 REWARD_ALONE = MappingProxyType({
     "network": "table", "hidden": (), "optimizer": "sgd", "learning_rate": 0.5 * 64, "huber_delta": 100.0,
     "batch_size": 64, "buffer_size": 300_000, "updates_per_iteration": 8, "target_update_period": 250,
-    "shaping": 0.0, "exploring_starts": False, "train_episode_steps": None, "epsilon_start": 0.1,
-    "epsilon_end": 0.1, "total_steps": 500_000, "eval_every": 5_000})
+    "shaping": 0.0, "exploring_starts": False, "train_episode_steps": None, "epsilon_start": 1.0,
+    "epsilon_end": 0.1, "epsilon_fraction": 0.05, "total_steps": 500_000, "eval_every": 5_000})
 
 
 def reward_alone_config(**changes) -> DQNConfig:
@@ -67,12 +67,13 @@ def reward_alone_config(**changes) -> DQNConfig:
     state and action; chapter 3 shows it is the network of the book that regression to Q*
     can fit), stepped by plain SGD at ``learning_rate = 0.5 * batch_size``, which moves a
     value drawn once in a minibatch half of the way to its target (eq. (1) with α = 0.5;
-    scale it with ``batch_size``; a value drawn ``k`` times moves ``k`` halves, see
-    :class:`portdock.learn.optimizer.StackedSGD`), 8 minibatches of 64 per step of the 16 episodes (32 replayed
+    scale it with ``batch_size``; a value drawn ``k`` times moves half of the way to the mean
+    of its ``k`` targets, see :class:`portdock.learn.optimizer.StackedSGD`), 8 minibatches of 64 per step of the 16 episodes (32 replayed
     transitions per env step). The Huber threshold of 100 makes the loss the squared error
-    on this reward scale (collisions -50), ε is a constant 0.1 and the table starts near 0,
-    which is optimistic wherever the berth is more than a few dozen moves away: that
-    optimism, not ε, drives the exploration. ``benchmarks/reward_alone.py`` measures these choices
+    on this reward scale (collisions -50), ε falls from 1 to 0.1 over the first 5 % of the
+    budget and the table starts near 0, which is optimistic wherever the berth is more than
+    a few dozen moves away: that optimism, more than ε, drives the exploration (a constant
+    ε = 0.1 does as well). ``benchmarks/reward_alone.py`` measures these choices
     against their alternatives, one lever at a time (its figures:
     ``benchmarks/results/reward_alone.json`` and the book's page *Benchmarks*).
     """

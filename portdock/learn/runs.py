@@ -119,6 +119,7 @@ def run_record(agent, command, status: str, checkpoint: Path | None, until: int)
     the command line; then the record has no commands).
     """
     from ..exact.evaluation import first_near_optimal
+    from .config import HELP_LABELS, help_of
 
     h = agent.histories[0]
     last = {k: h[k][-1] for k in ("eval/step", "eval/score", "eval/success", "eval/near_optimal") if h[k]}
@@ -126,7 +127,8 @@ def run_record(agent, command, status: str, checkpoint: Path | None, until: int)
     record = {"command": "python -m portdock " + shlex.join(command) if command is not None else None,
               "status": status, "env_steps": int(agent.step), "until": int(until),
               "total_steps": int(agent.config.total_steps), "seconds": round(float(agent.seconds), 2),
-              "seeds": list(agent.seeds), "last_evaluation": {k.split("/")[1]: v for k, v in last.items()},
+              "seeds": list(agent.seeds), "help": help_of(agent.config), "help_label": HELP_LABELS[help_of(agent.config)],
+              "gamma": float(agent.config.gamma), "last_evaluation": {k.split("/")[1]: v for k, v in last.items()},
               "near_optimal_at": near["step"] if near else None,
               "checkpoint": str(checkpoint) if checkpoint is not None else None}
     if checkpoint is not None and status == "interrupted" and command is not None:
