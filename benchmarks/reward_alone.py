@@ -6,7 +6,7 @@ drawn with ``wind_seed=0``, collision -50) with no help of any kind: no shaping,
 values, episodes from the map's own starts; only the last two rows, named ``help_...``, are
 labelled conditions with help, for scale. The base row is
 :func:`portdock.learn.presets.reward_alone_config` (Double DQN + PER on the table network,
-plain SGD at α = 0.5, squared error, ε = 0.1, 8 updates of 64 per step of the 16 episodes, a
+plain SGD at α = 0.5, squared error, ε from 1 to 0.1 over the first 5 %, 8 updates of 64 per step of the 16 episodes, a
 target copy every 250 updates); every other row changes one lever (``--variants`` picks
 them). A run counts as near-optimal once its greedy policy is near-optimal at 3 evaluations
 in a row (score >= 0.98 and docking >= 0.99 from both starts, on the environment's own
@@ -15,6 +15,12 @@ reward); its steps are those of the third. Training stops once every seed counts
     python benchmarks/reward_alone.py                     # every lever, 3 seeds: about an hour on 2 cores
     python benchmarks/reward_alone.py --variants base,alpha_02 --seeds 2
     python benchmarks/reward_alone.py --quick             # smoke run, about a minute
+
+The baselines' learning rates (DQN and Double DQN at the ends of PBT's range) go to a file
+of their own, so that the two halves can run side by side::
+
+    python benchmarks/reward_alone.py --variants dqn,dqn_alpha_025,dqn_alpha_075,uniform_alpha_025,uniform_alpha_075 \
+        --out benchmarks/results/reward_alone_baselines.json
 
 Medians count a seed that never got there as slower than every seed that did (``n.r.``:
 the median is not reached). The rows run one after another, each alone, so their seconds
@@ -40,17 +46,23 @@ from portdock.learn.presets import reward_alone_config
 VARIANTS = {
     "base": ({}, "reward_alone_config()"),
     "alpha_02": ({"learning_rate": 0.2 * 64}, "SGD at α = 0.2 instead of 0.5"),
+    "alpha_075": ({"learning_rate": 0.75 * 64}, "SGD at α = 0.75, the top of PBT's range"),
     "replay_4": ({"updates_per_iteration": 4}, "half the replay ratio: 4 updates per step"),
     "replay_2": ({"updates_per_iteration": 2}, "a quarter of it: 2 updates per step (the book's DQNs)"),
     "replay_16": ({"updates_per_iteration": 16}, "twice the replay ratio: 16 updates per step"),
     "huber_1": ({"huber_delta": 1.0}, "the Huber loss at δ = 1 (collisions clipped)"),
     "target_1000": ({"target_update_period": 1_000}, "a target copy every 1 000 updates"),
-    "epsilon_fall": ({"epsilon_start": 1.0, "epsilon_end": 0.05, "epsilon_fraction": 0.05},
-                     "ε from 1 to 0.05 over the first 5 %"),
+    "epsilon_constant": ({"epsilon_start": 0.1, "epsilon_end": 0.1}, "a constant ε = 0.1 (no falling ε)"),
     "exploring_starts": ({"exploring_starts": True, "start_share": 0.5, "train_episode_steps": 100},
                          "half the episodes at random water cells, 100-step episodes"),
     "uniform": ({"prioritized": False}, "uniform replay (Double DQN)"),
     "adam": ({"optimizer": "adam", "learning_rate": 1e-2}, "Adam at 1e-2 instead of SGD"),
+    # the baselines' learning rate: DQN and Double DQN (uniform replay) at the ends of PBT's range
+    "dqn": ({"target": "dqn", "prioritized": False}, "DQN (the target of eq. (3), uniform replay)"),
+    "dqn_alpha_025": ({"target": "dqn", "prioritized": False, "learning_rate": 0.25 * 64}, "DQN at α = 0.25"),
+    "dqn_alpha_075": ({"target": "dqn", "prioritized": False, "learning_rate": 0.75 * 64}, "DQN at α = 0.75"),
+    "uniform_alpha_025": ({"prioritized": False, "learning_rate": 0.25 * 64}, "Double DQN at α = 0.25"),
+    "uniform_alpha_075": ({"prioritized": False, "learning_rate": 0.75 * 64}, "Double DQN at α = 0.75"),
     # not the reward alone: labelled conditions with help, for scale
     "help_distance": ({"shaping": 1.0, "potential": "distance"},
                       "HELP from the map's geometry: shaping by the water distance to the berth"),

@@ -5,13 +5,15 @@ Generated ports (:func:`portdock.world.generator.generate`) from seeds never use
 20 x 28, 32 x 45 and 50 x 70 cells. Each port gets the paper's task
 (:func:`portdock.learn.improved.paper_task`: medium wind with zones from ``wind_seed=0``, the
 rule's expansion depth, collision -50) and the improved learner exactly as
-``python -m portdock plan --learner improved`` trains it: one population of 10 members,
-trained until its best member counts as near-optimal on the exact score (3 evaluations in
-a row), up to the port's budget (:func:`portdock.learn.improved.default_budget`, which grows with
-the water cells). Printed per port: water cells, whether it got there, env steps per
-member, seconds, the best member's final worst-start score and the *gamma-optimum*: the exact
-score of the optimum of the learner's own discounted objective (gamma = 0.99), the most a
-learner with that discount can reach; then the share that got there (target: at least 90 %)::
+``python -m portdock plan --learner improved`` trains it, from the environment's reward
+alone (no help): one population of 10 members, trained until its best member counts as
+near-optimal on the exact score (3 evaluations in a row), up to the port's budget
+(:func:`portdock.learn.improved.default_budget`, which grows with the water cells), with the
+discount :func:`portdock.learn.improved.choose_gamma` picks for the port before training.
+Printed per port: water cells, the discount, whether it got there, env steps per member,
+seconds, the best member's final worst-start score and the *gamma-optimum*: the exact score
+of the optimum of the learner's own discounted objective, the most a learner with that
+discount can reach; then the share that got there (target: at least 90 %)::
 
     python benchmarks/unseen_ports.py                 # 20 ports (7 + 7 + 6), resumable
     python benchmarks/unseen_ports.py --ports 6       # 2 per size
@@ -33,6 +35,7 @@ import torch
 
 from portdock import world, exact, stats
 from portdock.learn import improved
+from portdock.learn.config import help_of
 from portdock.exact.evaluation import Scorer
 from portdock.files import atomic_write_text, task_fingerprint
 from portdock.provenance import ProvenanceError, provenance
@@ -72,7 +75,7 @@ def main(argv=None) -> int:
         if data["provenance"]["source_hash"] != prov["source_hash"]:
             print(f"{args.out} was computed by other learning code; pass --fresh", file=sys.stderr)
             return 2
-    print(f"{'port':>14s} {'size':>7s} {'water':>6s} {'budget':>7s} {'reached':>8s} {'steps':>8s} "
+    print(f"{'port':>14s} {'size':>7s} {'water':>6s} {'budget':>7s} {'gamma':>6s} {'reached':>8s} {'steps':>8s} "
           f"{'seconds':>8s} {'worst score':>11s} {'gamma-optimum':>13s}")
     for seed, h, w in port_list(args.ports):
         name = f"generated-{seed}"
@@ -82,10 +85,12 @@ def main(argv=None) -> int:
             t0 = time.perf_counter()
             trained = improved.train(env, "improved", [0], stop="best", progress=False)
             steps, reached = stats.steps_to_threshold(trained.histories)
+            cfg = trained.agent.config
             best = trained.histories[trained.best]
             data["ports"][name] = {
                 "seed": seed, "shape": [h, w], "water": int(pm.water.sum()), "task": task_fingerprint(env.unwrapped.model),
-                "budget": improved.default_budget(pm), "reached": bool(reached.any()),
+                "budget": improved.default_budget(pm), "gamma": cfg.gamma, "help": help_of(cfg),
+                "reached": bool(reached.any()),
                 "steps": int(steps.min()) if reached.any() else None,
                 "end_step": int(trained.agent.agent.step), "seconds": round(time.perf_counter() - t0, 1),
                 "worst_score": float(min(best["eval/score"][-1]))}
@@ -95,9 +100,9 @@ def main(argv=None) -> int:
         # what the learner can reach at best: the exact score of the optimum of its own, discounted
         # objective (gamma of the config); below 0.98 no learner with that gamma can count
         env = improved.paper_task(world.generate(seed, h, w))
-        gamma = improved.learner_config("improved").gamma
+        gamma = r["gamma"]
         best = Scorer(env.unwrapped, horizon=400)(exact.q_value_iteration(env.unwrapped, gamma).argmax(axis=1))
-        print(f"{name:>14s} {h:>3d}x{w:<3d} {r['water']:6d} {r['budget']:7d} {str(r['reached']):>8s} "
+        print(f"{name:>14s} {h:>3d}x{w:<3d} {r['water']:6d} {r['budget']:7d} {gamma:6.3f} {str(r['reached']):>8s} "
               f"{(r['steps'] or 0):8d} {r['seconds']:8.1f} {r['worst_score']:11.3f} {best.score.min():13.3f}",
               flush=True)
     runs = [data["ports"][f"generated-{s}"] for s, _, _ in port_list(args.ports)]
