@@ -4,7 +4,7 @@ VENV   := .venv
 BIN    := $(VENV)/bin
 STAMP  := $(VENV)/.installed
 
-.PHONY: book test unit notebooks benchmarks browser clean
+.PHONY: book test unit notebooks benchmarks browser clean experiments
 
 $(STAMP): requirements.txt pyproject.toml
 	test -x $(BIN)/python || $(PYTHON) -m venv $(VENV)
@@ -57,6 +57,26 @@ browser: $(BROWSER_STAMP)
 benchmarks: $(STAMP)
 	$(BIN)/python benchmarks/env_throughput.py
 	$(BIN)/python benchmarks/replay.py
+
+## experiments: every experiment file in results/ (Fig. 3 from the reward alone, the labelled chart_q
+## condition, eq. (7), PBT with an oracle's ranking, the unseen ports), recomputed from scratch one after
+## another; about two hours on 2 cores (each file records its seconds, CPU seconds and load).
+## Run `make -j2 experiments` to use both cores (their seconds then overlap, as the files record).
+EXPERIMENT := OMP_NUM_THREADS=1 $(BIN)/python benchmarks/paper_experiment.py --checkpoint-every 50000 --no-progress --fresh
+EXPERIMENT_FILES := results/paper_experiment.json results/help_chart_q.json results/eq7.json \
+	results/pbt_exact.json results/unseen_ports.json
+experiments: $(EXPERIMENT_FILES)
+results/paper_experiment.json: $(STAMP)
+	$(EXPERIMENT) --seeds 10 --populations 10 --budget 400000
+results/help_chart_q.json: $(STAMP)
+	$(EXPERIMENT) --seeds 10 --populations 10 --potential chart_q --budget 150000 --out $@
+results/eq7.json: $(STAMP)
+	$(EXPERIMENT) --seeds 10 --arms ddqn_per --epsilon paper --budget 400000 --out $@
+results/pbt_exact.json: $(STAMP)
+	$(EXPERIMENT) --arms improved --populations 3 --ranking exact --budget 400000 --out $@
+results/unseen_ports.json: $(STAMP)
+	OMP_NUM_THREADS=1 $(BIN)/python benchmarks/unseen_ports.py --fresh
+.PHONY: $(EXPERIMENT_FILES)
 
 ## clean: the rendered book, the cache of trained agents (PORTDOCK_CACHE) and the live experiment
 clean:

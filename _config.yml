@@ -81,6 +81,9 @@ sphinx:
     nb_execution_show_tb: true
     nb_merge_streams: true
     numfig: true
+    # anchors for headings down to ###, so a page can link to another's section:
+    # [chapter 8](08_improved_learner.ipynb#how-much-help-the-learner-needs) (the preface's tables)
+    myst_heading_anchors: 3
     # {cite:t} gives "Author (year)", {cite:p} "(Author, year)"
     bibtex_reference_style: author_year
     suppress_warnings: ["mystnb.unknown_mime_type"]
