@@ -67,9 +67,9 @@ EXPERIMENT_FILES := results/paper_experiment.json results/help_chart_q.json resu
 	results/pbt_exact.json results/unseen_ports.json
 experiments: $(EXPERIMENT_FILES)
 results/paper_experiment.json: $(STAMP)
-	$(EXPERIMENT) --seeds 10 --populations 10 --budget 400000
+	$(EXPERIMENT) --seeds 20 --populations 10 --budget 400000
 results/help_chart_q.json: $(STAMP)
-	$(EXPERIMENT) --seeds 10 --populations 10 --potential chart_q --budget 150000 --out $@
+	$(EXPERIMENT) --seeds 20 --populations 10 --potential chart_q --budget 150000 --out $@
 results/eq7.json: $(STAMP)
 	$(EXPERIMENT) --seeds 10 --arms ddqn_per --epsilon paper --budget 400000 --out $@
 results/pbt_exact.json: $(STAMP)

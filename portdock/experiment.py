@@ -42,7 +42,42 @@ from .learn.config import HELP, HELP_LABELS, help_of
 from .files import atomic_write_text, task_fingerprint
 from .results import DEFAULT_OUT, FORMAT, ResultsError, read_results_file
 
-__all__ = ["ExperimentSpec", "run_experiment", "return_curve", "units_of"]
+__all__ = ["ExperimentSpec", "run_experiment", "return_curve", "units_of", "RATE_SWEEP", "TUNED_ALPHA", "RATES",
+           "best_alphas"]
+
+#: The learning-rate sweep of the baseline arms: arm -> {step size α: the row of
+#: ``benchmarks/reward_alone.py`` (its ``VARIANTS``) that trains the arm at that α}. The rows'
+#: figures are in ``benchmarks/results/reward_alone.json`` and ``reward_alone_baselines.json``
+#: (3 seeds per row, 500 000 env steps, the reward alone).
+RATE_SWEEP = {"dqn": {0.25: "dqn_alpha_025", 0.5: "dqn", 0.75: "dqn_alpha_075"},
+              "ddqn": {0.25: "uniform_alpha_025", 0.5: "uniform", 0.75: "uniform_alpha_075"},
+              "ddqn_per": {0.2: "alpha_02", 0.5: "base", 0.75: "alpha_075"}}
+
+#: Each baseline arm's step size α in the experiment (``rates="tuned"``, the default): the best
+#: of its :data:`RATE_SWEEP` by :func:`best_alphas` (a test checks these against the sweep's
+#: files). The improved learner's PBT searches α from 0.25 to 0.75
+#: (:func:`portdock.learn.improved.improved_pbt`), so each baseline gets the best rate of that
+#: range measured for it, not the improved learner's starting value.
+TUNED_ALPHA = {"dqn": 0.25, "ddqn": 0.25, "ddqn_per": 0.5}
+
+#: What ``ExperimentSpec.rates`` can be: "tuned" (:data:`TUNED_ALPHA`) or "default" (each arm's
+#: own rate, α = 0.5, as :func:`portdock.learn.improved.learner_config` sets it).
+RATES = ("tuned", "default")
+
+
+def best_alphas(rows: dict) -> dict:
+    """Each arm's best α in :data:`RATE_SWEEP`, from the sweep's table ``rows`` (variant -> row).
+
+    A row is the benchmark's ``[variant, change, "k of n", "median [min-max]" or "n.r.", ...]``.
+    The best rate has the most seeds near-optimal, then the fewest median env steps to it.
+    """
+    def key(row):
+        reached = int(row[2].split(" of ")[0])
+        median = row[3].split(" ")[0].replace(",", "")
+        return -reached, float("inf") if median == "n.r." else float(median)
+
+    return {arm: min(sweep, key=lambda a: key(rows[sweep[a]])) for arm, sweep in RATE_SWEEP.items()}
+
 
 @dataclasses.dataclass(frozen=True)
 class ExperimentSpec:
@@ -70,6 +105,9 @@ class ExperimentSpec:
     ranking: str = "returns"
     """what PBT ranks its members by (``PBTConfig.ranking``): "returns", the paper's Eval from
     the map's own starts, or "exact", the oracle's exact score (what PBT could do at best)"""
+    rates: str = "tuned"
+    """the baselines' step sizes (:data:`RATES`): "tuned", each at the best α of its sweep
+    (:data:`TUNED_ALPHA`), or "default", all at the package's α = 0.5"""
 
     def __post_init__(self):
         object.__setattr__(self, "arms", tuple(self.arms))
@@ -81,6 +119,8 @@ class ExperimentSpec:
                 raise ValueError(f"{name} must be a positive whole number, got {v!r}")
         if self.ranking not in ("returns", "exact"):
             raise ValueError(f"ranking must be 'returns' or 'exact', got {self.ranking!r}")
+        if self.rates not in RATES:
+            raise ValueError(f"rates must be one of {', '.join(RATES)}, got {self.rates!r}")
         if self.members < 2:
             raise ValueError(f"a PBT population needs at least 2 members, got {self.members}")
         if self.budget is not None and (isinstance(self.budget, bool) or not isinstance(self.budget, int)
@@ -104,7 +144,11 @@ class ExperimentSpec:
             changes.update(HELP[self.potential])
         if self.epsilon is not None:
             changes["epsilon"] = self.epsilon
-        return improved.learner_config(arm, port_map, **changes)
+        config = improved.learner_config(arm, port_map, **changes)
+        if self.rates == "tuned" and arm in TUNED_ALPHA and config.optimizer == "sgd":
+            config = improved.learner_config(arm, port_map, **changes,
+                                             learning_rate=TUNED_ALPHA[arm] * config.batch_size)
+        return config
 
     def pbt(self, population: int):
         """The PBT settings of population ``population``."""

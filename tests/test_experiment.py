@@ -161,7 +161,7 @@ def test_the_recorded_commands_still_parse_to_their_results_spec(tmp_path):
         args = experiment_args(argv)
         spec = experiment.ExperimentSpec(seeds=args.seeds, populations=args.populations, members=args.members,
                                          budget=args.budget, arms=args.arms, potential=args.potential,
-                                         epsilon=args.epsilon, ranking=args.ranking)
+                                         epsilon=args.epsilon, ranking=args.ranking, rates=args.rates)
         assert json.loads(json.dumps(dataclasses.asdict(spec))) == data["spec"], path.name
         found += 1
     assert found >= 4
@@ -195,3 +195,30 @@ def test_the_help_says_how_quick_meets_explicit_counts(capsys):
     text = " ".join(capsys.readouterr().out.split())
     assert "giving any of them together with --quick is refused" in text
     assert "--seeds without a baseline arm" in text and "exit status 2" in text
+
+
+def test_the_baselines_train_at_the_best_rate_of_their_sweep():
+    """TUNED_ALPHA is what best_alphas reads from the sweep's files, and the spec applies it."""
+    from pathlib import Path
+
+    rows = {}
+    for name in ("reward_alone.json", "reward_alone_baselines.json"):
+        data = json.loads((Path(__file__).resolve().parents[1] / "benchmarks" / "results" / name).read_text())
+        rows.update({row[0]: row for table in data["tables"] for row in table["rows"]})
+    assert experiment.best_alphas(rows) == experiment.TUNED_ALPHA
+    # the rule on known rows: most seeds near-optimal first, then the fewest median env steps
+    toy = {"dqn_alpha_025": ["", "", "3 of 3", "350,000 [1-2]"], "dqn": ["", "", "2 of 3", "100,000 [1-n.r.]"],
+           "dqn_alpha_075": ["", "", "3 of 3", "300,000 [1-2]"], "uniform_alpha_025": ["", "", "0 of 3", "n.r."],
+           "uniform": ["", "", "0 of 3", "n.r."], "uniform_alpha_075": ["", "", "1 of 3", "400,000 [1-n.r.]"],
+           "alpha_02": ["", "", "3 of 3", "200,000 [1-2]"], "base": ["", "", "3 of 3", "200,000 [1-2]"],
+           "alpha_075": ["", "", "3 of 3", "250,000 [1-2]"]}
+    assert experiment.best_alphas(toy) == {"dqn": 0.75, "ddqn": 0.75, "ddqn_per": 0.2}
+    pm = experiment.ExperimentSpec().env().unwrapped.port_map
+    for arm, alpha in experiment.TUNED_ALPHA.items():
+        tuned = experiment.ExperimentSpec().config(arm, pm)
+        default = experiment.ExperimentSpec(rates="default").config(arm, pm)
+        assert tuned.learning_rate == alpha * tuned.batch_size
+        assert default == experiment.improved.learner_config(arm, pm)
+    assert experiment.ExperimentSpec().config("improved", pm) == experiment.improved.learner_config("improved", pm)
+    with pytest.raises(ValueError, match="rates"):
+        experiment.ExperimentSpec(rates="best")

@@ -272,6 +272,10 @@ def _add_experiment_args(p) -> None:
     p.add_argument("--ranking", choices=["returns", "exact"], default="returns",
                    help="what PBT ranks members by: 'returns' (default; the paper's Eval, episodes from the map's "
                         "own starts) or 'exact' (the oracle's exact score: what PBT could do at best)")
+    p.add_argument("--rates", choices=["tuned", "default"], default="tuned",
+                   help="the baselines' step sizes: 'tuned' (default; each at the best α of its sweep in "
+                        "benchmarks/reward_alone.py: DQN and Double DQN 0.25, Double DQN + PER 0.5) or "
+                        "'default' (all at the package's α = 0.5)")
     p.add_argument("--epsilon", choices=["linear", "exponential", "paper"], default=None,
                    help="the ε schedule of every arm (default each arm's own: eq. (7) for the improved learner)")
     p.add_argument("--quick", action="store_true",

@@ -245,7 +245,7 @@ def experiment_command(args, command_line) -> int:
         torch.set_num_threads(1)
         spec = ExperimentSpec(seeds=args.seeds, populations=args.populations, members=args.members,
                               budget=args.budget, arms=args.arms, potential=args.potential, epsilon=args.epsilon,
-                              ranking=args.ranking)
+                              ranking=args.ranking, rates=args.rates)
         t0 = time.perf_counter()
         results = run_experiment(spec, args.out, args.checkpoint_every, progress=not args.no_progress,
                                  argv=command_line, fresh=args.fresh)

@@ -99,7 +99,7 @@ def _check_same_settings(out: Path, recorded, args) -> None:
     """
     if not isinstance(recorded, dict):
         return
-    for name in ("seeds", "populations", "members", "budget", "arms", "potential", "epsilon", "ranking"):
+    for name in ("seeds", "populations", "members", "budget", "arms", "potential", "epsilon", "ranking", "rates"):
         value = list(args.arms) if name == "arms" else getattr(args, name)
         if name in recorded and recorded[name] != value:
             given = f"leaving out --{name}" if value is None else _flag_text(name, value, args)
