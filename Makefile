@@ -4,7 +4,7 @@ VENV   := .venv
 BIN    := $(VENV)/bin
 STAMP  := $(VENV)/.installed
 
-.PHONY: book test unit notebooks benchmarks browser clean experiments
+.PHONY: book test unit notebooks benchmarks browser clean experiments experiment
 
 $(STAMP): requirements.txt pyproject.toml
 	test -x $(BIN)/python || $(PYTHON) -m venv $(VENV)
@@ -66,6 +66,9 @@ EXPERIMENT := OMP_NUM_THREADS=1 $(BIN)/python benchmarks/paper_experiment.py --c
 EXPERIMENT_FILES := results/paper_experiment.json results/help_chart_q.json results/eq7.json \
 	results/pbt_exact.json results/unseen_ports.json
 experiments: $(EXPERIMENT_FILES)
+## experiment: the paper's convergence experiment in both conditions (the reward alone; the labelled
+## chart_q help), one after another: about 1 h 45 min on 2 cores.
+experiment: results/paper_experiment.json results/help_chart_q.json
 results/paper_experiment.json: $(STAMP)
 	$(EXPERIMENT) --seeds 20 --populations 10 --budget 400000
 results/help_chart_q.json: $(STAMP)

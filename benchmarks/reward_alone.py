@@ -16,6 +16,11 @@ reward); its steps are those of the third. Training stops once every seed counts
     python benchmarks/reward_alone.py --variants base,alpha_02 --seeds 2
     python benchmarks/reward_alone.py --quick             # smoke run, about a minute
 
+The reward scale (every reward multiplied by 0.1 or 10; the exact scores are unchanged by it)
+goes to a file of its own too::
+
+    python benchmarks/reward_alone.py --variants reward_x01,reward_x10 --out benchmarks/results/reward_alone_scale.json
+
 The baselines' learning rates (DQN and Double DQN at the ends of PBT's range) go to a file
 of their own, so that the two halves can run side by side::
 
@@ -63,6 +68,9 @@ VARIANTS = {
     "dqn_alpha_075": ({"target": "dqn", "prioritized": False, "learning_rate": 0.75 * 64}, "DQN at α = 0.75"),
     "uniform_alpha_025": ({"prioritized": False, "learning_rate": 0.25 * 64}, "Double DQN at α = 0.25"),
     "uniform_alpha_075": ({"prioritized": False, "learning_rate": 0.75 * 64}, "Double DQN at α = 0.75"),
+    # the reward scale: every reward of the task multiplied by a constant (see REWARD_SCALES)
+    "reward_x01": ({}, "every reward x 0.1 (berth +1, collision -5, step -0.01): values and gaps 10 x smaller"),
+    "reward_x10": ({}, "every reward x 10 (berth +100, collision -500): the Huber threshold of 100 then clips"),
     # not the reward alone: labelled conditions with help, for scale
     "help_distance": ({"shaping": 1.0, "potential": "distance"},
                       "HELP from the map's geometry: shaping by the water distance to the berth"),
@@ -71,10 +79,35 @@ VARIANTS = {
 }
 
 
+#: The rows that train on the task with every reward (berth, step, collision, expansion layers)
+#: multiplied by a constant. The optimal policy is the same, and so is every exact score:
+#: ``(G_pi - G_rand) / (G_star - G_rand)`` does not change when all returns are multiplied by
+#: the same positive number (a test checks it), so these rows are scored on their own reward
+#: exactly as the others are on theirs. What changes is the learner's arithmetic: the size of
+#: the errors against the Huber threshold and the gradient clipping, and of the values
+#: against the table's start near 0.
+REWARD_SCALES = {"reward_x01": 0.1, "reward_x10": 10.0}
+
+
+def task_of(env, name: str):
+    """The task row ``name`` trains on: ``env``, or ``env`` with every reward scaled (:data:`REWARD_SCALES`)."""
+    if name not in REWARD_SCALES:
+        return env
+    import dataclasses
+
+    from portdock.world.env import PortDockingEnv
+
+    u, c = env.unwrapped, REWARD_SCALES[name]
+    rewards = u.model.rewards
+    scaled = dataclasses.replace(rewards, **{f.name: c * getattr(rewards, f.name) for f in dataclasses.fields(rewards)})
+    return PortDockingEnv(u.port_map, wind=u.wind, expansion_depth=u.expansion_depth, rewards=scaled)
+
+
 def run_variant(env, name: str, seeds: list[int], budget: int) -> tuple:
     """Train ``seeds`` with variant ``name``; return (hits, best worst-start scores, wall seconds)."""
     changes = {**ARM_CHANGES["ddqn_per"], "total_steps": budget, **VARIANTS[name][0]}
     cfg = reward_alone_config(**changes)
+    env = task_of(env, name)
     t0 = time.perf_counter()
     agent = DQN(env, cfg, seeds=seeds)
     agent.run(progress=False, stop_when_near_optimal=True)

@@ -66,3 +66,26 @@ def test_many_scores_equal_one_by_one_scores_to_the_bit():
             np.testing.assert_array_equal(got.success, want.success)
             assert got.near_optimal == want.near_optimal
     assert scorer.many(policies[:1])[0].near_optimal  # the optimum counts
+
+
+@pytest.mark.parametrize("scale", [0.1, 10.0])
+def test_scaling_every_reward_leaves_every_exact_score_as_it_was(scale):
+    """(G_pi - G_rand) / (G_star - G_rand) is unchanged when every return is multiplied by one
+    positive number: the reward-scale rows of benchmarks/reward_alone.py rely on it."""
+    import dataclasses
+
+    env = PortDockingEnv(world.training_harbour(), wind="medium")
+    r = env.model.rewards
+    scaled = PortDockingEnv(world.training_harbour(), wind=env.wind, expansion_depth=env.expansion_depth,
+                            rewards=dataclasses.replace(r, goal=scale * r.goal, step=scale * r.step,
+                                                        collision=scale * r.collision,
+                                                        layer_penalty=scale * r.layer_penalty))
+    a, b = Scorer(env), Scorer(scaled)
+    np.testing.assert_array_equal(a.optimal_policy, b.optimal_policy)
+    rng = np.random.default_rng(0)
+    for policy in [rng.integers(0, 4, env.model.n_states) for _ in range(3)] + [a.optimal_policy]:
+        sa, sb = a(policy), b(policy)
+        np.testing.assert_allclose(sb.returns, scale * sa.returns, rtol=1e-9, atol=1e-9)
+        np.testing.assert_allclose(sb.score, sa.score, rtol=0, atol=1e-9)
+        np.testing.assert_allclose(sb.success, sa.success, rtol=0, atol=1e-12)
+        assert sb.near_optimal == sa.near_optimal

@@ -46,9 +46,10 @@ TABLE_II = (
              "the way); with a much larger berth reward it does (chapter 8 computes both). On a port where even "
              "the optimum of 0.99 is not near-optimal, choose_gamma takes 0.995 or 0.999 before training"),
     TableRow("initial learning rate", "1e-4", "α 0.25 .. 0.75", False,
-             "PBT draws each member's rate log-uniformly from [0.5, 1.5] x the baselines' α = 0.5 (for SGD on "
-             "the table; Table II's 1e-4 is a rate for a network's weights); the baselines keep α = 0.5, "
-             "measured against the ends of that range for each", ("alpha_02", "alpha_075", "dqn", "dqn_alpha_025",
+             "PBT draws each member's rate log-uniformly from [0.5, 1.5] x α = 0.5 (for SGD on the table; "
+             "Table II's 1e-4 is a rate for a network's weights); each baseline was swept over that range and "
+             "the experiment trains it at its best rate (experiment.TUNED_ALPHA: DQN and Double DQN 0.25, "
+             "Double DQN + PER 0.5)", ("alpha_02", "alpha_075", "dqn", "dqn_alpha_025",
                                                                   "dqn_alpha_075", "uniform", "uniform_alpha_025",
                                                                   "uniform_alpha_075")),
     TableRow("initial exploration", "1", "1", True,

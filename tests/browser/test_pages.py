@@ -227,3 +227,51 @@ def test_a_figure_opens_full_size_when_clicked(browser, server, visits, mode):
 def test_the_book_has_pages():
     pages = book_pages(html_dir())
     assert "index.html" in pages and len(pages) >= 3, f"{html_dir()}: pages found: {pages}"
+
+
+class _Blocks:
+    """The text of every paragraph, list item, table cell and printed output of an html page."""
+
+    TAGS = {"p", "li", "td", "th", "pre", "dd"}
+
+    def __init__(self, text: str):
+        from html.parser import HTMLParser
+
+        blocks, stack = [], []
+
+        class Parser(HTMLParser):
+            def handle_starttag(self, tag, attrs):
+                if tag in _Blocks.TAGS:
+                    stack.append([])
+
+            def handle_endtag(self, tag):
+                if tag in _Blocks.TAGS and stack:
+                    blocks.append(" ".join("".join(stack.pop()).split()))
+
+            def handle_data(self, data):
+                for part in stack:
+                    part.append(data)
+
+        Parser().feed(text)
+        self.blocks = blocks
+
+
+#: What a statistical verdict of ``stats.compare`` says; each must name its unit and its family's correction.
+VERDICT_WORDS = (" are not distinguishable at ", " is better than ")
+UNITS = ("seed", "population", "run", "group", "member", "port")
+
+
+def test_every_verdict_names_its_unit_family_and_correction():
+    """Every verdict sentence the rendered book shows says which units it compared and which
+    family of comparisons it was Holm-corrected in (stats.corrected_verdicts writes both)."""
+    pages = book_pages(html_dir())
+    bad, seen = [], 0
+    for page in pages:
+        for block in _Blocks((html_dir() / page).read_text(encoding="utf-8")).blocks:
+            if not any(w in block for w in VERDICT_WORDS):
+                continue
+            seen += 1
+            if "Holm-corrected over" not in block or not any(u in block for u in UNITS):
+                bad.append(f"{page}: {block[:160]}")
+    assert seen >= 10, f"only {seen} verdicts found in {html_dir()}"
+    assert not bad, "verdicts without their unit or their family's correction:" + _listing(bad)
