@@ -11,7 +11,7 @@ from portdock.learn.cache import AgentCache
 
 TABLE_II_NAMES = {"minibatch", "replay memory size", "discount factor", "initial learning rate",
                   "initial exploration", "iterations in model update", "parallel nodes", "α", "β",
-                  "Q-network", "optimizer", "Huber threshold"}
+                  "Q-network", "optimizer", "Huber threshold", "reward scale"}
 
 
 def test_table_ii_names_every_value_and_says_why_where_changed():
@@ -34,6 +34,8 @@ def test_table_ii_names_every_value_and_says_why_where_changed():
     assert (cfg.network, cfg.optimizer, cfg.learning_rate / cfg.batch_size) == ("table", "sgd", 0.5)
     assert pbt.members == 10 and pbt.truncation == 0.2 and pbt.perturb == (0.8, 1.2) and pbt.eval_episodes == 10
     assert pbt.lr_range == (0.25 * 64, 0.75 * 64) and rows["initial learning rate"].here == "α 0.25 .. 0.75"
+    r = improved.paper_task().unwrapped.model.rewards
+    assert rows["reward scale"].here == f"berth +{r.goal:g}, step {r.step:g}, collision {r.collision:g}"
     assert pbt.ranking == "returns" and rows["iterations in model update"].here == \
         f"{pbt.interval:,} and {cfg.target_update_period}".replace(",", " ")
 

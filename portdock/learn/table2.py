@@ -59,6 +59,9 @@ TABLE_II = (
     TableRow("Huber threshold", "not given", "100", False,
              "the squared error on this reward scale (collisions -50): a threshold of 1 clips collisions",
              ("huber_1",)),
+    TableRow("reward scale", "not given", "berth +10, step -0.1, collision -50", False,
+             "the book's rewards as they are; every reward x 0.1 and x 10 is measured (the exact scores do not "
+             "change with the scale, so only the learning does)", ("reward_x01", "reward_x10")),
     TableRow("iterations in model update", "10^4", "1 250 and 250", False,
              "two readings, both set: 1 250 env steps between PBT rounds (10^4 would give 50 rounds in the "
              "marina's budget) and 250 updates between copies into the target network; a copy every 1 000 "
