@@ -222,3 +222,22 @@ def test_the_baselines_train_at_the_best_rate_of_their_sweep():
     assert experiment.ExperimentSpec().config("improved", pm) == experiment.improved.learner_config("improved", pm)
     with pytest.raises(ValueError, match="rates"):
         experiment.ExperimentSpec(rates="best")
+
+
+def test_the_command_prints_the_improved_learner_as_populations_never_pooled():
+    """One line per population (first member, median member, members that count, spread), then the medians."""
+    from portdock.cli.commands import population_table
+
+    def scored(worst):
+        n = len(worst)
+        return {"eval/step": [1000 * (i + 1) for i in range(n)], "eval/score": [[w, 1.0] for w in worst],
+                "eval/success": [[1.0, 1.0]] * n, "eval/near_optimal": [w >= 0.98 for w in worst]}
+
+    never, early, late = scored([0.5] * 8), scored([0.99] * 8), scored([0.5] * 4 + [0.99] * 4)
+    data = {"units": {"dqn": {"arm": "dqn", "histories": [early]},
+                      "improved/pop0": {"arm": "improved", "histories": [early, late, never]},
+                      "improved/pop1": {"arm": "improved", "histories": [never, never, never]}}}
+    lines = population_table(data).splitlines()
+    assert lines[1].split() == ["pop0", "3", "k", "7", "k", "2/3", "0.490"]  # counts at 3 000 and 7 000
+    assert lines[2].split() == ["pop1", "n.r.", "n.r.", "0/3", "0.000"]
+    assert lines[3].startswith("1 of 2 populations") and len(lines) == 4

@@ -270,8 +270,39 @@ def experiment_command(args, command_line) -> int:
               "see where)", file=sys.stderr)
         return 1
     print(f"wrote {args.out} in {time.perf_counter() - t0:.0f} s")
-    print(format_summary(summarize(results)))
+    summary = summarize(results)
+    print(format_summary({arm: s for arm, s in summary.items() if arm != "improved"}))
+    if "improved" in summary:
+        print(population_table(results))
     return 0
+
+
+def population_table(results: dict) -> str:
+    """The improved learner's populations of a results file, one line each (a population is one sample).
+
+    Per population: its first member to count (the population's env steps to near-optimal),
+    its median member's, how many members count and the spread of the members' late scores;
+    then the medians over populations. Members are never pooled as independent runs.
+    """
+    import numpy as np
+
+    from .. import stats
+
+    pops = [u["histories"] for u in results["units"].values() if u["arm"] == "improved"]
+    last = min([8] + [len(h["eval/score"]) for pop in pops for h in pop])
+    rows = [stats.population_summary(pop, last=last) for pop in pops]
+    steps = lambda v: f"{v / 1e3:.0f} k" if np.isfinite(v) else "n.r."  # noqa: E731
+    lines = [f"{'improved, population':22s} {'first member':>13s} {'median member':>14s} {'members':>8s} "
+             f"{'spread':>7s}"]
+    for i, r in enumerate(rows):
+        lines.append(f"{f'pop{i}':22s} {steps(r.first_steps):>13s} {steps(r.median_steps):>14s} "
+                     f"{int(np.isfinite(r.steps).sum()):>3d}/{r.members:<4d} {r.spread:7.3f}")
+    first = np.array([r.first_steps for r in rows])
+    lines.append(f"{f'{int(np.isfinite(first).sum())} of {len(rows)} populations':22s} "
+                 f"{steps(stats.censored_median(first)):>13s} "
+                 f"{steps(stats.censored_median(np.array([r.median_steps for r in rows]))):>14s} "
+                 f"{'':>8s} {float(np.median([r.spread for r in rows])):7.3f}  (medians over populations)")
+    return "\n".join(lines)
 
 
 def one_line(err: BaseException) -> str:
