@@ -271,7 +271,9 @@ def experiment_command(args, command_line) -> int:
         return 1
     print(f"wrote {args.out} in {time.perf_counter() - t0:.0f} s")
     summary = summarize(results)
-    print(format_summary({arm: s for arm, s in summary.items() if arm != "improved"}))
+    baselines = {arm: s for arm, s in summary.items() if arm != "improved"}
+    if baselines:
+        print(format_summary(baselines))
     if "improved" in summary:
         print(population_table(results))
     return 0
