@@ -167,6 +167,28 @@ def test_the_recorded_commands_still_parse_to_their_results_spec(tmp_path):
     assert found >= 4
 
 
+def test_every_results_file_holds_the_settings_its_spec_gives_today():
+    """The learners' configs, help and PBT settings a results file recorded are what the
+    experiment's code (``ExperimentSpec.config``, the presets, ``TUNED_ALPHA``) gives for its
+    spec now: a change there fails here until the file is computed again (its learning code is
+    pinned by the source hash, its task by the fingerprint)."""
+    import dataclasses
+    from pathlib import Path
+
+    found = 0
+    for path in sorted((Path(__file__).resolve().parents[1] / "results").glob("*.json")):
+        data = json.loads(path.read_text())
+        if data.get("experiment") != "paper":
+            continue
+        fields = {f.name for f in dataclasses.fields(experiment.ExperimentSpec)}
+        spec = experiment.ExperimentSpec(**{k: v for k, v in data["spec"].items() if k in fields})
+        record = json.loads(json.dumps(experiment._spec_record(spec, spec.env())))
+        for key in ("spec", "task", "configs", "help", "pbt"):
+            assert record[key] == data[key], f"{path.name}: its {key} is not what the code gives today"
+        found += 1
+    assert found >= 4
+
+
 def test_bad_experiment_input_is_refused_before_torch_loads(tmp_path):
     """Through the command line: a bad flag, a corrupt --out and too many seeds for the
     memory are each refused in one line with torch never imported."""
