@@ -67,7 +67,8 @@ EXPERIMENT_FILES := results/paper_experiment.json results/help_chart_q.json resu
 	results/pbt_exact.json results/unseen_ports.json
 experiments: $(EXPERIMENT_FILES)
 ## experiment: the paper's convergence experiment in both conditions (the reward alone; the labelled
-## chart_q help), one after another: about 1 h 45 min on 2 cores.
+## chart_q help): `make -j2 experiment` runs them side by side, about 90 min on 2 cores (83 and 29 CPU
+## minutes); one after another, about 2 hours.
 experiment: results/paper_experiment.json results/help_chart_q.json
 results/paper_experiment.json: $(STAMP)
 	$(EXPERIMENT) --seeds 20 --populations 10 --budget 400000
