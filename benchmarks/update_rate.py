@@ -60,13 +60,14 @@ def _cpu(fn, calls: int) -> float:
     return (time.process_time() - c) / calls
 
 
-def costs(env, cfg, members: int, calls: int, repeats: int) -> tuple[float, float]:
-    """Best-of-``repeats`` CPU seconds of one collect and one update, for ``members`` stacked learners."""
+def costs(env, cfg, members: int, calls: int, repeats: int) -> tuple[float, float, int]:
+    """Best-of-``repeats`` CPU seconds of one collect and one update, for ``members`` stacked learners,
+    and the width of the network's input (its state features)."""
     agent = DQN(env, cfg, seeds=list(range(members)))
     agent.run(until=WARM_STEPS, progress=False)
     collect = min(_cpu(agent.collect, calls) for _ in range(repeats))
     update = min(_cpu(agent.update, calls) for _ in range(repeats))
-    return collect, update
+    return collect, update, agent.online.features.shape[1]
 
 
 def weights(cfg, n_features: int) -> int:
@@ -100,13 +101,12 @@ def main(argv=None) -> None:
     rows = []
     for name, cfg in (("table", table), (f"MLP {tuple(args.hidden)}, {mlp.features}", mlp)):
         for m in args.members:
-            collect, update = costs(env, cfg, m, args.calls, args.repeats)
+            collect, update, n_features = costs(env, cfg, m, args.calls, args.repeats)
             per_step = (collect + cfg.updates_per_iteration * update) / (cfg.n_envs * m) * 1e6
             replayed = m * cfg.batch_size / update
             if cfg.network == "table":
                 gflops, share = "-", "-"
             else:
-                n_features = DQN(env, cfg, seeds=[0]).online.features.shape[1]
                 rate = 10 * cfg.batch_size * weights(cfg, n_features) * m / update / 1e9
                 gflops, share = f"{rate:.2f}", f"{rate / peak:.0%}"
             print(f"{name}, M={m}: update {update * 1e3:.3f} ms, collect {collect * 1e3:.3f} ms, "

@@ -146,8 +146,7 @@ class ExperimentSpec:
             changes["epsilon"] = self.epsilon
         config = improved.learner_config(arm, port_map, **changes)
         if self.rates == "tuned" and arm in TUNED_ALPHA and config.optimizer == "sgd":
-            config = improved.learner_config(arm, port_map, **changes,
-                                             learning_rate=TUNED_ALPHA[arm] * config.batch_size)
+            config = dataclasses.replace(config, learning_rate=TUNED_ALPHA[arm] * config.batch_size)
         return config
 
     def pbt(self, population: int):
