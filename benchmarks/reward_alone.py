@@ -7,7 +7,7 @@ values, episodes from the map's own starts; only the last two rows, named ``help
 labelled conditions with help, for scale. The base row is
 :func:`portdock.learn.presets.reward_alone_config` (Double DQN + PER on the table network,
 plain SGD at α = 0.5, squared error, ε from 1 to 0.1 over the first 5 %, 8 updates of 64 per step of the 16 episodes, a
-target copy every 250 updates); every other row changes one lever (``--variants`` picks
+target copy every 50 updates); every other row changes one lever (``--variants`` picks
 them). A run counts as near-optimal once its greedy policy is near-optimal at 3 evaluations
 in a row (score >= 0.98 and docking >= 0.99 from both starts, on the environment's own
 reward); its steps are those of the third. Training stops once every seed counts::
@@ -56,7 +56,12 @@ VARIANTS = {
     "replay_2": ({"updates_per_iteration": 2}, "a quarter of it: 2 updates per step (the book's DQNs)"),
     "replay_16": ({"updates_per_iteration": 16}, "twice the replay ratio: 16 updates per step"),
     "huber_1": ({"huber_delta": 1.0}, "the Huber loss at δ = 1 (collisions clipped)"),
+    "target_250": ({"target_update_period": 250}, "a target copy every 250 updates (5 times less often)"),
     "target_1000": ({"target_update_period": 1_000}, "a target copy every 1 000 updates"),
+    "target_soft": ({"target_tau": 0.02}, "soft target updates, τ = 0.02 after every update (the time constant of a copy every 50)"),
+    "target_soft_0004": ({"target_tau": 1 / 250}, "soft target updates, τ = 0.004 (the time constant of a copy every 250)"),
+    "n_step_3": ({"n_step": 3}, "3-step returns (cut at termination, bootstrapped at the time limit)"),
+    "n_step_10": ({"n_step": 10}, "10-step returns"),
     "epsilon_constant": ({"epsilon_start": 0.1, "epsilon_end": 0.1}, "a constant ε = 0.1 (no falling ε)"),
     "exploring_starts": ({"exploring_starts": True, "start_share": 0.5, "train_episode_steps": 100},
                          "half the episodes at random water cells, 100-step episodes"),

@@ -37,7 +37,7 @@ LEARNING_MODULES = ("learn/config", "learn/presets", "learn/shaping", "learn/sta
                     "learn/qlearning", "learn/qlearner", "learn/runs",
                     "learn/dqn", "learn/loop",
                     "learn/state", "learn/pbt", "learn/improved", "learn/schedules", "learn/networks",
-                    "learn/optimizer", "learn/regression", "learn/replay", "learn/prioritized", "learn/sumtree", "world/model", "world/wind", "world/expansion", "world/vector",
+                    "learn/optimizer", "learn/regression", "learn/replay", "learn/prioritized", "learn/sumtree", "learn/tablestep", "world/model", "world/wind", "world/expansion", "world/vector",
                     "world/env", "exact/paths", "exact/values", "exact/cost", "exact/evaluation", "stats/runs",
                     "stats/arms", "stats/population", "results")
 

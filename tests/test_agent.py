@@ -230,3 +230,76 @@ def test_a_table_learner_moves_a_value_drawn_k_times_by_the_mean_of_its_errors()
     agent.update()
     after = agent.action_values()[0, s, a]
     assert after - before == pytest.approx(0.5 * (r - before), rel=1e-5)
+
+
+def test_soft_target_updates_move_the_target_the_share_tau_towards_the_online_net():
+    """θ' <- τ θ + (1 - τ) θ' after every update, and no hard copy at the period."""
+    env = small_env()
+    tau = 0.25
+    agent = DQN(env, dataclasses.replace(TINY, target_tau=tau, target_update_period=1, learning_starts=0), seeds=[0, 1])
+    agent.collect()
+    for _ in range(3):
+        old = [p.detach().clone() for p in agent.target.parameters()]
+        agent.update()
+        for t, o, before in zip(agent.target.parameters(), agent.online.parameters(), old):
+            torch.testing.assert_close(t.detach(), tau * o.detach() + (1 - tau) * before, rtol=1e-5, atol=1e-6)
+            assert not torch.equal(t.detach(), o.detach())
+    with pytest.raises(ValueError, match="target_tau must be in"):
+        dataclasses.replace(TINY, target_tau=1.5)
+
+
+def test_an_n_step_learner_regresses_on_the_n_step_return():
+    """On the table with γ = 0 beyond the return and α = 1: the value becomes r_t + γ r_{t+1} + γ² v."""
+    env = PortDockingEnv(world.training_harbour(), wind="none", expansion_depth=0)
+    cfg = book_config(network="table", hidden=(), optimizer="sgd", learning_rate=1.0 * 2, batch_size=2,
+                      huber_delta=100.0, shaping=0.0, prioritized=False, n_envs=1, learning_starts=1,
+                      buffer_size=2, max_grad_norm=1e9, target="dqn", gamma=0.5, n_step=2)
+    agent = DQN(env, cfg, seeds=[0])
+    with torch.no_grad():
+        agent.target.layers[-1].weight.fill_(4.0)  # every target value is 4
+    # two moves of one episode: slot 0 then slot 1; both minibatch draws are slot 0
+    agent.replay.add(np.array([[7]]), np.array([[1]]), np.array([[1.0]], np.float32), np.array([[8]]),
+                     np.array([[False]]))
+    agent.replay.add(np.array([[8]]), np.array([[2]]), np.array([[3.0]], np.float32), np.array([[9]]),
+                     np.array([[False]]))
+    R, nxt, term, disc = agent.replay.n_step(np.array([[0]]), 2, 0.5, 1)
+    assert (R[0, 0], nxt[0, 0], term[0, 0], disc[0, 0]) == (1 + 0.5 * 3, 9, False, 0.25)
+    q0 = agent.action_values()[0]
+    agent.update()
+    q1 = agent.action_values()[0]
+    # slot 0 (7, 1) moves all the way to 1 + 0.5 * 3 + 0.25 * 4 = 3.5; slot 1 (8, 2) has no successor: 3 + 0.5 * 4 = 5
+    moved = np.argwhere(~np.isclose(q1, q0))
+    assert len(moved) >= 1
+    for s, a in moved:
+        assert q1[s, a] == pytest.approx({(7, 1): 3.5, (8, 2): 5.0}[(int(s), int(a))], rel=1e-5)
+
+
+def test_a_short_real_run_with_three_step_returns_and_soft_targets_solves_a_small_map():
+    env = small_env()
+    cfg = dataclasses.replace(TINY, total_steps=8_000, shaping=1.0, exploring_starts=True, train_episode_steps=30,
+                              epsilon_fraction=0.3, n_step=3, target_tau=0.02)
+    agent = DQN(env, cfg, seeds=[0])
+    history = agent.run(progress=False)[0]
+    g = exact.evaluate_policy(env, agent.greedy_policies()[0], gamma=1.0)
+    np.testing.assert_allclose(g, agent.scorer.g_star, atol=1e-9)
+    assert first_near_optimal(history) is not None
+
+
+@pytest.mark.parametrize("changes", [{}, {"target": "dqn", "prioritized": False}, {"target": "none"},
+                                     {"shaping": 1.0, "potential": "chart_q", "n_step": 3},
+                                     {"target_tau": 0.1, "max_grad_norm": 0.05}])
+def test_the_compiled_table_update_is_the_general_update(changes):
+    """The table network under SGD takes its updates in one compiled pass: the same tables, errors and losses."""
+    env = PortDockingEnv(world.training_harbour(), wind="medium", wind_seed=1, expansion_depth=0)
+    cfg = book_config(**{**dict(network="table", hidden=(), optimizer="sgd", learning_rate=0.5 * 16, batch_size=16,
+                                huber_delta=1.0, shaping=0.0, n_envs=4, learning_starts=50, buffer_size=300,
+                                total_steps=1_200, eval_every=400, updates_per_iteration=2, target_update_period=20),
+                         **changes})
+    fast, slow = DQN(env, cfg, seeds=[3, 4]), DQN(env, cfg, seeds=[3, 4])
+    assert fast.compiled_update and slow.compiled_update
+    slow.compiled_update = False  # the general path: forward, targets, backward, clipping, SGD
+    fast.run(progress=False), slow.run(progress=False)
+    np.testing.assert_allclose(fast.action_values(), slow.action_values(), rtol=1e-4, atol=1e-5)
+    for hf, hs in zip(fast.histories, slow.histories):
+        np.testing.assert_allclose(hf["losses/td_loss"], hs["losses/td_loss"], rtol=1e-4, atol=1e-7)
+    assert fast.optimizer.step_count.tolist() == slow.optimizer.step_count.tolist() == [fast.updates] * 2

@@ -11,7 +11,7 @@ from portdock.learn.cache import AgentCache
 
 TABLE_II_NAMES = {"minibatch", "replay memory size", "discount factor", "initial learning rate",
                   "initial exploration", "iterations in model update", "parallel nodes", "α", "β",
-                  "Q-network", "optimizer", "Huber threshold", "reward scale"}
+                  "Q-network", "optimizer", "Huber threshold", "reward scale", "multi-step returns"}
 
 
 def test_table_ii_names_every_value_and_says_why_where_changed():

@@ -316,3 +316,71 @@ def test_bad_input_raises_clear_errors():
         tree.update([0], [-1.0])
     with pytest.raises(ValueError, match=r"indices must lie in \[0, 4\)"):
         tree.update([4], [1.0])
+
+
+# ---------------------------------------------------------------- multi-step returns
+
+def _episode_buffer(ended, terminated, rewards, cls=ReplayBuffer, stride=1):
+    """A single buffer of len(rewards) transitions: obs i, next_obs 100 + i, the given flags."""
+    n = len(rewards)
+    buffer = cls(16, rng=np.random.default_rng(0))
+    ids = np.arange(n)
+    for lo in range(0, n, stride):
+        sl = slice(lo, lo + stride)
+        buffer.add(ids[sl], ids[sl] % 4, np.asarray(rewards, np.float32)[sl], 100 + ids[sl],
+                   np.asarray(terminated)[sl], np.asarray(ended)[sl])
+    return buffer
+
+
+@pytest.mark.parametrize("cls", [ReplayBuffer, PrioritizedReplayBuffer])
+def test_n_step_returns_sum_discounted_rewards_and_stop_at_episode_ends(cls):
+    """Rewards 1, 2, 3, 4, 5, 6: the episode is cut by the time limit after 2, terminates after 4."""
+    g = 0.5
+    rewards = [1, 2, 3, 4, 5, 6]
+    ended = [False, True, False, True, False, False]
+    terminated = [False, False, False, True, False, False]
+    buffer = _episode_buffer(ended, terminated, rewards, cls)
+    R, nxt, term, disc = buffer.n_step(np.arange(6), 3, g)
+    # from 0: two moves, then the time limit: bootstrap from s_2 = next_obs[1] with γ²
+    # from 2: two moves, then termination: no bootstrap
+    # from 4: two moves to the newest transition: bootstrap from next_obs[5] with γ²
+    np.testing.assert_allclose(R, [1 + g * 2, 2, 3 + g * 4, 4, 5 + g * 6, 6])
+    np.testing.assert_array_equal(nxt, [101, 101, 103, 103, 105, 105])
+    np.testing.assert_array_equal(term, [False, False, True, True, False, False])
+    np.testing.assert_allclose(disc, [g ** 2, g, g ** 2, g, g ** 2, g])
+    # n = 1 is the stored transition and γ
+    R1, nxt1, term1, disc1 = buffer.n_step(np.arange(6), 1, g)
+    np.testing.assert_allclose(R1, rewards)
+    np.testing.assert_array_equal(nxt1, 100 + np.arange(6))
+    np.testing.assert_array_equal(term1, terminated)
+    np.testing.assert_allclose(disc1, g)
+
+
+def test_n_step_returns_follow_each_episode_every_stride_slots_and_each_member():
+    """Two episodes stepped side by side (stride 2): slot 2t + e is episode e's move t."""
+    g = 0.9
+    buffer = ReplayBuffer(32, rngs=[np.random.default_rng(0), np.random.default_rng(1)])
+    rewards = np.array([[1.0, 10.0], [2.0, 20.0], [3.0, 30.0], [4.0, 40.0]])  # (t, e), member 0
+    for t in range(4):
+        r = np.stack([rewards[t], -rewards[t]])  # member 1: the negated rewards
+        term = np.array([[False, t == 1]] * 2)  # episode 1 terminates after its second move
+        buffer.add(np.full((2, 2), t), np.zeros((2, 2), int), r.astype(np.float32), np.full((2, 2), 10 + t), term)
+    idx = np.array([[0, 1, 4], [0, 1, 4]])
+    R, nxt, term, disc = buffer.n_step(idx, 3, g, stride=2)
+    want = [1 + g * 2 + g * g * 3, 10 + g * 20, 3 + g * 4]
+    np.testing.assert_allclose(R, [want, [-w for w in want]], rtol=1e-6)
+    np.testing.assert_array_equal(nxt, [[12, 11, 13]] * 2)
+    np.testing.assert_array_equal(term, [[False, True, False]] * 2)
+    np.testing.assert_allclose(disc, [[g ** 3, g ** 2, g ** 2]] * 2, rtol=1e-6)
+
+
+def test_n_step_returns_past_the_ring_wrap():
+    """A full ring of 4: the oldest slot's successors are found past the end of the array."""
+    g = 0.5
+    buffer = ReplayBuffer(4, rng=np.random.default_rng(0))
+    for t in range(6):  # slots 0..3 then 0, 1 again: slot 2 is move 2, slot 0 is move 4
+        buffer.add([t], [0], np.array([t], np.float32), [50 + t], [False])
+    R, nxt, _, disc = buffer.n_step(np.array([2]), 3, g)
+    np.testing.assert_allclose(R, [2 + g * 3 + g * g * 4])
+    np.testing.assert_array_equal(nxt, [54])
+    np.testing.assert_allclose(disc, [g ** 3])

@@ -22,11 +22,6 @@ from conftest import reload_and_compare
 CAPACITIES = [1, 3, 7, 300, 10_000]
 
 
-@pytest.fixture(params=[SumTree.TOP_NODES, 1], ids=["top-shortcut", "textbook-walk"])
-def top_nodes(request, monkeypatch):
-    monkeypatch.setattr(SumTree, "TOP_NODES", request.param)
-    return request.param
-
 
 def transitions(ids):
     """Every field encodes the id, as in test_replay.add_ids."""
@@ -68,7 +63,7 @@ def drive(capacity, members, prioritized, rounds=6, n=5, batch=16, seed=0):
 
 @pytest.mark.parametrize("capacity", CAPACITIES)
 @pytest.mark.parametrize("prioritized", [True, False], ids=["per", "uniform"])
-def test_each_member_is_a_single_buffer_to_the_bit(capacity, prioritized, top_nodes):
+def test_each_member_is_a_single_buffer_to_the_bit(capacity, prioritized):
     drive(capacity, members=3, prioritized=prioritized, rounds=8 if capacity < 300 else 3)
 
 
@@ -88,7 +83,7 @@ def test_a_member_does_not_depend_on_the_other_members():
     assert stack.max_priority[0] == alone.max_priority[0]
 
 
-def test_sum_tree_nodes_are_sums_and_find_matches_searchsorted(top_nodes):
+def test_sum_tree_nodes_are_sums_and_find_matches_searchsorted():
     rng = np.random.default_rng(3)
     tree = SumTree(1000, 3)
     alone = [SumTree(1000) for _ in range(3)]

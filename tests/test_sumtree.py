@@ -10,18 +10,12 @@ from portdock.learn.sumtree import SumTree
 CAPACITIES = [1, 2, 3, 7, 300, 10_000]  # 10 000 walks below the top levels
 
 
-@pytest.fixture(params=[SumTree.TOP_NODES, 1], ids=["top-shortcut", "textbook-walk"])
-def top_nodes(request, monkeypatch):
-    """Run a test with the speed knob as shipped, and with the plain walk from the root."""
-    monkeypatch.setattr(SumTree, "TOP_NODES", request.param)
-    return request.param
-
 
 # ---------------------------------------------------------------- sum tree
 
 
 @pytest.mark.parametrize("capacity", CAPACITIES)
-def test_sum_tree_total_and_every_node_after_1000_batched_updates(capacity, top_nodes):
+def test_sum_tree_total_and_every_node_after_1000_batched_updates(capacity):
     rng = np.random.default_rng(capacity)
     tree, leaves = SumTree(capacity), np.zeros(capacity)
     for step in range(1000):
@@ -48,7 +42,7 @@ def test_sum_tree_repeated_index_last_write_wins():
 
 
 @pytest.mark.parametrize("capacity", CAPACITIES)
-def test_find_matches_searchsorted_on_cumsum(capacity, top_nodes):
+def test_find_matches_searchsorted_on_cumsum(capacity):
     rng = np.random.default_rng(1 + capacity)
     # integer priorities: every sum is exact, so the tree and np.cumsum agree to the bit
     leaves = rng.integers(0, 5, capacity).astype(float)
@@ -60,13 +54,12 @@ def test_find_matches_searchsorted_on_cumsum(capacity, top_nodes):
     values = np.concatenate([rng.random(5000) * cumsum[-1], [0.0], boundaries])
     expected = np.searchsorted(cumsum, values, side="right")
     np.testing.assert_array_equal(tree.find(values), expected)
-    np.testing.assert_array_equal(tree.careful_find(values), expected)  # the textbook walk
     assert np.all(leaves[tree.find(values)] > 0)
     # value == total is past every bound: it goes to the last positive leaf
     assert tree.find([cumsum[-1]])[0] == np.flatnonzero(leaves)[-1]
 
 
-def test_find_never_returns_a_zero_leaf_at_float_edges(top_nodes):
+def test_find_never_returns_a_zero_leaf_at_float_edges():
     rng = np.random.default_rng(2)
     for capacity in (3, 7, 300, 10_000):
         # priorities over 30 orders of magnitude, a third of them exactly 0

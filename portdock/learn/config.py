@@ -39,10 +39,10 @@ OPTIMIZERS = ("adam", "sgd")
 #: Integer fields and the least value each may take.
 _INTEGERS = {"batch_size": 1, "buffer_size": 1, "total_steps": 1, "n_envs": 1, "eval_every": 1,
              "target_update_period": 1, "updates_per_iteration": 1, "max_episode_steps": 1, "learning_starts": 0,
-             "train_episode_steps": 1}
+             "train_episode_steps": 1, "n_step": 1}
 #: Fields that must be finite numbers.
 _NUMBERS = ("gamma", "learning_rate", "epsilon_start", "epsilon_end", "epsilon_fraction", "start_share", "alpha",
-            "beta", "priority_eps", "shaping", "huber_delta", "max_grad_norm", "beta_end")
+            "beta", "priority_eps", "shaping", "huber_delta", "max_grad_norm", "beta_end", "target_tau")
 
 
 #: The conditions a learner can be trained under, by the help it gets: name -> changes to :func:`portdock.learn.improved.base_config`.
@@ -102,6 +102,14 @@ class DQNConfig:
     """prioritized replay (eqs. (5)-(6)); False samples uniformly"""
     target_update_period: int = 500
     """gradient updates between hard copies into the target network (Algorithm 1, line 15)"""
+    target_tau: float | None = None
+    """soft target updates instead of copies: after every update the target network moves the
+    share ``target_tau`` of the way to the online one, ``θ' ← τ θ + (1 - τ) θ'`` (Lillicrap et
+    al. 2016); None: hard copies every ``target_update_period`` updates (Algorithm 1, line 15)"""
+    n_step: int = 1
+    """multi-step returns: regress on ``r_t + ... + γ^(n-1) r_{t+n-1} + γ^n v(s_{t+n})`` over the
+    next ``n`` moves of the same episode (cut where it terminated, bootstrapped where the time
+    limit cut it; :meth:`portdock.learn.replay.ReplayBuffer.n_step`); 1: the paper's one-step target"""
     beta_end: float | None = None
     """anneal β linearly to this value over ``total_steps`` (None: keep β fixed)"""
     priority_eps: float = 1e-3
@@ -170,7 +178,7 @@ class DQNConfig:
                 raise ValueError(f"{name} must be one of {', '.join(map(repr, allowed))}, got {getattr(self, name)!r}")
         if self.epsilon not in EPSILONS:
             raise ValueError(epsilon_checks(self.epsilon, 1.0, 0.0, 1.0)[0][1])
-        check_fields(self, _INTEGERS, _NUMBERS, optional=("train_episode_steps", "beta_end"),
+        check_fields(self, _INTEGERS, _NUMBERS, optional=("train_episode_steps", "beta_end", "target_tau"),
                      booleans=("prioritized", "exploring_starts"))
         if not (isinstance(self.hidden, tuple) and all(
                 isinstance(h, (int, np.integer)) and not isinstance(h, bool) and h >= 1 for h in self.hidden)):
@@ -191,6 +199,8 @@ class DQNConfig:
             (0.0 <= self.start_share < 1.0, f"start_share must be in [0, 1), got {self.start_share}"),
             (self.alpha >= 0 and self.beta >= 0, f"alpha and beta must be >= 0, got {self.alpha}, {self.beta}"),
             (self.beta_end is None or self.beta_end >= 0, f"beta_end must be >= 0 or None, got {self.beta_end}"),
+            (self.target_tau is None or 0 < self.target_tau <= 1,
+             f"target_tau must be in (0, 1] (or None: hard copies), got {self.target_tau}"),
             (self.priority_eps >= 0, f"priority_eps must be >= 0, got {self.priority_eps}"),
             (self.huber_delta > 0, f"huber_delta must be positive, got {self.huber_delta}"),
             (self.max_grad_norm > 0, f"max_grad_norm must be positive, got {self.max_grad_norm}"),

@@ -45,6 +45,7 @@ from .prioritized import PrioritizedReplayBuffer
 from .replay import ReplayBuffer
 from .shaping import shaping_terms
 from .starts import training_starts
+from .tablestep import table_sgd_update
 from .targets import bootstrapped_target
 
 __all__ = ["DQN", "train_dqn", "duplicates"]
@@ -114,7 +115,8 @@ class DQN(Learner):
         self.target = copy.deepcopy(self.online)
         # the target net is frozen between copies (line 15): on small state spaces its values at
         # every state are one table per copy, cheaper than evaluating it on every minibatch
-        self.tabulate_target = model.n_states <= cfg.target_update_period * cfg.batch_size
+        period = 1 if cfg.target_tau is not None else cfg.target_update_period  # updates between changes
+        self.tabulate_target = model.n_states <= period * cfg.batch_size
         self._target_table, self._target_version = None, None
         lr = cfg.learning_rate
         if learning_rates is not None:
@@ -130,6 +132,8 @@ class DQN(Learner):
         self._grads = self.optimizer.numpy_grads()
         self._rows = np.arange(M)[:, None]  # (M, 1): learner m's row in every (M, B) array
         self._all_states = np.broadcast_to(np.arange(model.n_states), (M, model.n_states))  # for the tables
+        # the table network under SGD takes its update in one compiled pass (portdock.learn.tablestep)
+        self.compiled_update = table and cfg.optimizer == "sgd"
 
     @property
     def buffers(self) -> list:
@@ -156,11 +160,11 @@ class DQN(Learner):
         actions = self.act(self.states, self.epsilon(self.step))
         next_states, rewards, terminated, truncated, info = self.envs.step(actions.ravel())
         final = info["final_state"].reshape(M, n)
-        terminated = terminated.reshape(M, n)
+        terminated, truncated = terminated.reshape(M, n), truncated.reshape(M, n)
         rewards = rewards.reshape(M, n)
         # potential-based shaping, F = γ Φ(s') - Φ(s) with Φ = 0 after termination
         train_r = rewards + cfg.gamma * self.potential[final] * ~terminated - self.potential[self.states]
-        self.replay.add(self.states, actions, train_r, final, terminated)  # line 5, every learner at once
+        self.replay.add(self.states, actions, train_r, final, terminated, terminated | truncated)  # line 5, every learner at once
         self.step += n
         ended = (info["episode_length"] > 0).reshape(M, n)
         for m in np.flatnonzero(ended.any(axis=1)):
@@ -193,16 +197,18 @@ class DQN(Learner):
             self._target_version = version
         return self._target_table
 
-    def td_targets(self, rewards, next_states, terminated, q_next_online=None) -> np.ndarray:
+    def td_targets(self, rewards, next_states, terminated, q_next_online=None, gamma=None) -> np.ndarray:
         """Bootstrapped targets ``(M, B)`` of :attr:`DQNConfig.target`: eq. (2), (3) or (4).
 
         Looks up the next-state values the target needs and hands them to
         :func:`portdock.learn.targets.bootstrapped_target`. ``rewards``, ``next_states``
         and ``terminated`` are ``(M, B)`` arrays; ``q_next_online`` the online net's
         Q-values at ``next_states`` if already computed (:meth:`update` gets them in the
-        same forward pass as the sampled states).
+        same forward pass as the sampled states); ``gamma`` the discount of each bootstrap,
+        ``(M, B)`` for multi-step returns (default the config's γ).
         """
         cfg, target = self.config, self.config.target
+        gamma = cfg.gamma if gamma is None else gamma
         if q_next_online is None and target != "dqn":
             q_next_online = self.net.q_values(next_states)
         if target == "none":
@@ -215,7 +221,7 @@ class DQN(Learner):
             a_next = self.advice[next_states]
             q_next_online = None if q_next_online is None else q_next_online + a_next
             q_next_target = None if q_next_target is None else q_next_target + a_next
-        return bootstrapped_target(target, rewards, terminated, cfg.gamma, q_next_online, q_next_target)
+        return bootstrapped_target(target, rewards, terminated, gamma, q_next_online, q_next_target)
 
     def learn(self) -> None:
         """``updates_per_iteration`` gradient steps, once ``learning_starts`` env steps are taken."""
@@ -241,16 +247,28 @@ class DQN(Learner):
         cfg = self.config
         B, delta = cfg.batch_size, cfg.huber_delta
         s = self.replay.sample(B, self.beta())  # lines 8-9: (M, B) arrays, row m from learner m's memory
+        rewards, next_obs, terminated, gamma = s.rewards, s.next_obs, s.terminated, None
+        if cfg.n_step > 1:  # the n-step return and the state it bootstraps from
+            rewards, next_obs, terminated, gamma = self.replay.n_step(s.indices, cfg.n_step, cfg.gamma, cfg.n_envs)
+        if self.compiled_update:  # lines 10-14 in one pass over the entries drawn (the same arithmetic)
+            td, loss = table_sgd_update(self.net.weights[0], self.target_net.weights[0],
+                                        self.advice, s.obs, s.actions, rewards, next_obs, terminated,
+                                        np.broadcast_to(np.float32(cfg.gamma), s.rewards.shape) if gamma is None
+                                        else gamma, s.weights, self.optimizer.lr.numpy(), delta, cfg.max_grad_norm,
+                                        cfg.target)
+            self.optimizer.step_count += 1
+            self._after_update(s.indices, td, loss)
+            return
         # one forward pass of the online net through the sampled states, and through their
         # successors too where the target needs the online net there (eq. (4), or eq. (2))
         online_next = cfg.target != "dqn"
-        outputs = self.net.forward(np.concatenate([s.obs, s.next_obs], axis=1) if online_next else s.obs)
+        outputs = self.net.forward(np.concatenate([s.obs, next_obs], axis=1) if online_next else s.obs)
         q_all = outputs[-1]
         batch = np.arange(B)
         q = q_all[self._rows, batch, s.actions]  # Q(s_j, a_j), (M, B)
         if self.advice is not None:
             q = q + self.advice[s.obs, s.actions]
-        y = self.td_targets(s.rewards, s.next_obs, s.terminated, q_all[:, B:] if online_next else None)  # line 10
+        y = self.td_targets(rewards, next_obs, terminated, q_all[:, B:] if online_next else None, gamma)  # line 10
         td = q - y
         grad_q = np.zeros((self.members, B, q_all.shape[-1]), dtype=np.float32)
         step = s.weights * np.clip(td, -delta, delta) / B  # importance-weighted
@@ -261,12 +279,23 @@ class DQN(Learner):
         self.optimizer.clip_grad_norm_(cfg.max_grad_norm)  # per learner
         self.optimizer.step()  # line 14
         abs_td = np.abs(td)
-        self.replay.update_priorities(s.indices, abs_td)  # line 11: |delta|
         huber = np.where(abs_td <= delta, 0.5 * td * td, delta * (abs_td - 0.5 * delta))
-        self._loss_sum += (s.weights * huber).mean(axis=1)
+        self._after_update(s.indices, td, (s.weights * huber).mean(axis=1))
+
+    def _after_update(self, indices, td, loss) -> None:
+        """Priorities (line 11), the loss record, the update count and the target network (line 15)."""
+        cfg = self.config
+        self.replay.update_priorities(indices, np.abs(td))  # line 11: |delta|
+        self._loss_sum += loss
         self._loss_count += 1
         self.updates += 1
-        if cfg.target != "none" and self.updates % cfg.target_update_period == 0:
+        if cfg.target == "none":
+            return
+        if cfg.target_tau is not None:  # soft update: θ' <- τ θ + (1 - τ) θ'
+            with torch.no_grad():
+                for t, o in zip(self._target_params, self.online.parameters()):
+                    t.mul_(1.0 - cfg.target_tau).add_(o, alpha=cfg.target_tau)
+        elif self.updates % cfg.target_update_period == 0:
             self.target.load_state_dict(self.online.state_dict())  # line 15
 
     # -- values and scores -----------------------------------------------------------

@@ -54,7 +54,7 @@ def large_port_config(**changes) -> DQNConfig:
 #: What :func:`reward_alone_config` changes in :func:`book_config` (read-only).
 REWARD_ALONE = MappingProxyType({
     "network": "table", "hidden": (), "optimizer": "sgd", "learning_rate": 0.5 * 64, "huber_delta": 100.0,
-    "batch_size": 64, "buffer_size": 300_000, "updates_per_iteration": 8, "target_update_period": 250,
+    "batch_size": 64, "buffer_size": 300_000, "updates_per_iteration": 8, "target_update_period": 50,
     "shaping": 0.0, "exploring_starts": False, "train_episode_steps": None, "epsilon_start": 1.0,
     "epsilon_end": 0.1, "epsilon_fraction": 0.05, "total_steps": 500_000, "eval_every": 5_000})
 

@@ -74,9 +74,9 @@ class PrioritizedReplayBuffer(ReplayBuffer):
         """The largest priority seen (a float; ``(M,)`` for ``M`` members): new transitions get it."""
         return float(self._max_priority[0]) if self.single else self._max_priority
 
-    def add(self, obs, actions, rewards, next_obs, terminated) -> np.ndarray:
+    def add(self, obs, actions, rewards, next_obs, terminated, ended=None) -> np.ndarray:
         """Store transitions, each at its member's maximal priority (Algorithm 1, line 5)."""
-        slots = super().add(obs, actions, rewards, next_obs, terminated)
+        slots = super().add(obs, actions, rewards, next_obs, terminated, ended)
         p = np.broadcast_to((self._max_priority ** self.alpha)[:, None], (self.members, slots.size))
         self.tree.set_unchecked(np.broadcast_to(slots, p.shape), p)
         return slots

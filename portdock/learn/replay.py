@@ -83,10 +83,11 @@ class ReplayBuffer:
         self._actions = np.zeros((M, N), dtype=np.int64)
         self._rewards = np.zeros((M, N), dtype=np.float32)
         self._terminated = np.zeros((M, N), dtype=bool)
+        self._ended = np.zeros((M, N), dtype=bool)  # the episode ended here (terminated or cut by the time limit)
         self._member_rows = np.arange(M)[:, None]
         self._offsets = self._member_rows * N  # slot i of member m is row m N + i of the flat views
         self._flat = {k: getattr(self, "_" + k).reshape(M * N, *getattr(self, "_" + k).shape[2:])
-                      for k in ("obs", "actions", "rewards", "next_obs", "terminated")}  # views, no copies
+                      for k in ("obs", "actions", "rewards", "next_obs", "terminated", "ended")}  # views, no copies
         self._pos = 0  # the slot the next transition goes to
         self._size = 0
 
@@ -99,13 +100,16 @@ class ReplayBuffer:
         """The number of transitions each member has stored (at most ``capacity``)."""
         return self._size
 
-    def add(self, obs, actions, rewards, next_obs, terminated) -> np.ndarray:
+    def add(self, obs, actions, rewards, next_obs, terminated, ended=None) -> np.ndarray:
         """Store a batch of ``n`` transitions per member; return their slots ``(n,)``.
 
-        Arrays are ``(n, ...)`` for a single memory, ``(M, n, ...)`` for ``M``. The oldest
+        Arrays are ``(n, ...)`` for a single memory, ``(M, n, ...)`` for ``M``. ``ended``
+        marks the transitions after which their episode ended, by termination or by the
+        time limit (default: ``terminated``); :meth:`n_step` stops a return there. The oldest
         transitions are overwritten once the buffer is full; if ``n`` exceeds ``capacity``
         only the newest ``capacity`` of the batch are kept.
         """
+        ended = terminated if ended is None else ended
         actions = np.asarray(actions)
         lead = (actions.shape[:1] if actions.ndim == 1 else (-1,)) if self.single else \
             (actions.shape if actions.ndim == 2 and actions.shape[0] == self.members else (-1, -1))
@@ -116,7 +120,7 @@ class ReplayBuffer:
         batch = {}
         for name, arr, tail in (("obs", obs, self.obs_shape), ("actions", actions, ()),
                                 ("rewards", rewards, ()), ("next_obs", next_obs, self.obs_shape),
-                                ("terminated", terminated, ())):
+                                ("terminated", terminated, ()), ("ended", ended, ())):
             arr = np.asarray(arr)
             if arr.shape != (*lead, *tail):
                 raise ValueError(f"{name} has shape {arr.shape}, expected {(*lead, *tail)}" +
@@ -159,8 +163,43 @@ class ReplayBuffer:
     def update_priorities(self, indices, td_errors) -> None:
         """Do nothing: uniform replay has no priorities (kept so learners need no branch)."""
 
+    def n_step(self, indices, n: int, gamma: float, stride: int = 1):
+        """The ``n``-step returns of the transitions at ``indices``: ``(returns, next_obs, terminated, discounts)``.
+
+        ``R = r_t + γ r_{t+1} + ... + γ^(k-1) r_{t+k-1}`` over the ``k <= n`` transitions of
+        the same episode stored after slot ``t`` (every ``stride`` slots: a learner that
+        steps ``stride`` episodes at once stores one transition of each per step), with the
+        state ``s_{t+k}`` it reaches and ``γ^k``, the discount of its bootstrap, so that the
+        target is ``y = R + γ^k (1 - terminated) v(s_{t+k})``. The sum is cut where the
+        episode terminated (no bootstrap), stops where it was cut by the time limit (a
+        bootstrap from the state it reached) and at the newest transition stored (a shorter
+        return, still bootstrapped). ``n = 1`` gives the stored transitions and ``γ``.
+        Arrays are shaped like ``indices``: ``(B,)`` or ``(M, B)``.
+        """
+        n, stride = positive_int("n", n), positive_int("stride", stride)
+        idx = np.asarray(indices, dtype=np.int64)
+        flat = idx if self.single else idx + self._offsets
+        f, N = self._flat, self.capacity
+        age = (self._pos - 1 - idx) % N  # 0: the newest transition stored
+        returns = f["rewards"][flat].astype(np.float32)
+        nxt, term = f["next_obs"][flat], f["terminated"][flat]
+        discounts = np.full(idx.shape, gamma, dtype=np.float32)
+        alive = ~f["ended"][flat]
+        for k in range(1, n):
+            ok = alive & (k * stride <= age)
+            if not ok.any():
+                break
+            later = (idx + k * stride) % N
+            at = later if self.single else later + self._offsets
+            returns = np.where(ok, returns + discounts * f["rewards"][at], returns)
+            nxt = np.where(ok, f["next_obs"][at], nxt)
+            term = np.where(ok, f["terminated"][at], term)
+            discounts = np.where(ok, discounts * np.float32(gamma), discounts)
+            alive = ok & ~f["ended"][at]
+        return returns, nxt, term, discounts
+
     # -- one member as a single buffer, and checkpoints --------------------------------
-    _ARRAYS = ("obs", "next_obs", "actions", "rewards", "terminated")
+    _ARRAYS = ("obs", "next_obs", "actions", "rewards", "terminated", "ended")
 
     def _single(self) -> "ReplayBuffer":
         return ReplayBuffer(self.capacity, self.obs_shape, self.obs_dtype)
@@ -205,7 +244,8 @@ class ReplayBuffer:
                              if self.single else f"state holds memories of shape {obs.shape}, this buffer {mine} "
                              "(M, capacity)")
         for name in self._ARRAYS:
-            getattr(self, "_" + name)[...] = np.asarray(state[name])
+            # a checkpoint from before episode ends were stored: they ended where they terminated
+            getattr(self, "_" + name)[...] = np.asarray(state[name if name in state else "terminated"])
         self._pos, self._size = int(state["pos"]), int(state["size"])
         rngs = [json.loads(state["rng"])] if self.single else json.loads(state["rngs"])
         for g, s in zip(self.rngs, rngs):

@@ -7,14 +7,15 @@ eq. (5) by one walk from the root.
 
 from __future__ import annotations
 
+import numba
 import numpy as np
 
 from ..validate import positive_int
 
-__all__ = ["SumTree"]
+__all__ = ["SumTree", "find_leaves", "set_leaves"]
 
-# ufunc reductions: x.min(), x.all() without their Python wrappers (hot paths)
-_min, _all = np.minimum.reduce, np.logical_and.reduce
+# ufunc reduction: x.min() without its Python wrapper (hot paths)
+_min = np.minimum.reduce
 
 
 class SumTree:
@@ -32,21 +33,13 @@ class SumTree:
     bug here). A single tree takes and returns 1-D arrays, ``M`` trees ``(M, B)`` arrays.
     """
 
-    #: a speed knob with no effect on results: the levels above the first one with this
-    #: many nodes are small, so :meth:`update` recomputes them whole (one numpy call per
-    #: level, cheaper than indexing) and :meth:`find` crosses them in one prefix sum
-    TOP_NODES = 1024
-
     def __init__(self, capacity: int, members: int | None = None):
         self.single = members is None
         self.members = M = 1 if members is None else positive_int("members", members)
         self.capacity = positive_int("capacity", capacity)
         self._depth = d = (self.capacity - 1).bit_length()  # levels below the root
         self._tree = t = np.zeros(2 * M << d, dtype=np.float64)  # nodes [0, M) are unused
-        self._even, self._odd = t[0::2], t[1::2]  # _even[i] = t[2i] (left child), _odd[i] = t[2i + 1]
-        self._level = [t[M << k:2 * M << k].reshape(M, 1 << k) for k in range(d + 1)]  # views
-        self._top = min(d, self.TOP_NODES.bit_length() - 1)  # levels above it are "top"
-        self._leaves = self._level[d][:, :self.capacity]
+        self._leaves = t[M << d:2 * M << d].reshape(M, 1 << d)[:, :self.capacity]  # the leaf level, a view
         self._view = self._leaves.view()
         self._view.flags.writeable = False
         self._roots = np.arange(M, 2 * M)[:, None]  # (M, 1): member m's root is node M + m
@@ -113,31 +106,14 @@ class SumTree:
         self.set_unchecked(indices, priorities)
 
     def set_unchecked(self, indices: np.ndarray, priorities: np.ndarray) -> None:
-        """:meth:`update` without the checks (int64 and float64 ``(M, B)`` arrays)."""
-        nodes = ((self._roots << self._depth) + indices).ravel()  # the leaves' node numbers
-        priorities = priorities.ravel()
-        # numpy leaves the winner of a repeated fancy-index assignment unspecified, so keep
-        # each node's last write; rows follow each other in node order, so the flat batch is
-        # strictly increasing (no repeats) iff every row is
-        if nodes.size > 1 and not _all(nodes[1:] > nodes[:-1]):
-            nodes, last = np.unique(nodes[::-1], return_index=True)
-            priorities = priorities[::-1][last]
-        t, even, odd = self._tree, self._even, self._odd
-        t[nodes] = priorities
-        for _ in range(self._depth - self._top):  # the parents, level by level
-            nodes >>= 1
-            t[nodes] = even[nodes] + odd[nodes]
-        M = self.members
-        for k in range(self._top - 1, -1, -1):  # the small top levels, whole
-            lo, hi = M << k, 2 * M << k
-            np.add(even[lo:hi], odd[lo:hi], out=t[lo:hi])
+        """:meth:`update` without the checks (int64 and float64 ``(M, B)`` arrays): :func:`set_leaves`."""
+        set_leaves(self._tree, self.members, self._depth, indices, priorities)
 
     def find(self, values) -> np.ndarray:
         """Leaf indices ``i`` with ``cumsum[i-1] <= value < cumsum[i]``, for each value (row ``m``: member ``m``).
 
         This is ``np.searchsorted(np.cumsum(leaves), values, side="right")`` without the
-        ``O(N)`` prefix sum: one over the (at most ``TOP_NODES``) nodes of a level, then a
-        walk down the ``O(log N)`` levels below it. Values are clipped to ``[0, total]``; a
+        ``O(N)`` prefix sum: one walk down the ``O(log N)`` levels (:func:`find_leaves`). Values are clipped to ``[0, total]``; a
         leaf of value 0 is never returned, not even for ``value == total`` (it goes to the
         last positive leaf) or when rounding carries a value past a node's sum.
         """
@@ -152,45 +128,56 @@ class SumTree:
         return leaves[0] if self.single else leaves
 
     def find_unchecked(self, values: np.ndarray) -> np.ndarray:
-        """:meth:`find` without the checks: ``(M, B)`` float64 values in ``[0, total]``."""
-        # cross the top levels at once: a prefix sum over each member's nodes of level `_top`
-        # (np.searchsorted has no batch axis: one call per member, on that member's row; searching
-        # all but the last bound keeps pos in range when value == total)
-        M, level = self.members, self._level[self._top]
-        cumsum = np.cumsum(level, axis=1)
-        pos = np.empty(values.shape, dtype=np.int64)
-        for m in range(M):
-            pos[m] = np.searchsorted(cumsum[m, :-1], values[m], side="right")
-        rows = self._roots - M
-        at = pos + rows * level.shape[1]  # node `pos` of row m, in the flat level
-        rest = values - (cumsum.ravel()[at] - level.ravel()[at])  # the value left inside node `pos`
-        nodes = pos + (self._roots << self._top)
-        t, even = self._tree, self._even
-        for _ in range(self._top, self._depth):  # then one level down per iteration
-            left_sum = even[nodes]
-            go_right = rest >= left_sum
-            rest -= left_sum * go_right
-            nodes += nodes
-            nodes += go_right
-        # rounding can carry a value past a node's sum, and on into a zero leaf: redo those
-        # rare draws with the careful walk, which never enters an empty subtree
-        leaves = nodes - (self._roots << self._depth)
-        if _min(t[nodes], axis=None) == 0:
-            empty = t[nodes] == 0
-            leaves[empty] = self.careful_find(values[empty], np.broadcast_to(rows, values.shape)[empty])
-        return leaves
+        """:meth:`find` without the checks: ``(M, B)`` float64 values in ``[0, total]``: :func:`find_leaves`."""
+        return find_leaves(self._tree, self.members, self._depth, values)
 
-    def careful_find(self, values: np.ndarray, members=0) -> np.ndarray:
-        """The textbook walk from the root, going right only into subtrees with mass.
 
-        ``values`` is a batch of prefix sums, ``members`` the member whose tree each one
-        searches (default member 0, a single tree's). Returns their leaf indices.
-        """
-        nodes = self.members + np.broadcast_to(np.asarray(members, dtype=np.int64), np.shape(values))  # roots
-        for _ in range(self._depth):
-            left_sum, right_sum = self._even[nodes], self._odd[nodes]
-            # every node entered has a positive sum, so the leaf reached does too
-            go_right = (values >= left_sum) & (right_sum > 0)
-            values = np.where(go_right, values - left_sum, values)
-            nodes = 2 * nodes + go_right
-        return nodes - ((self.members + np.asarray(members, dtype=np.int64)) << self._depth)
+@numba.njit(cache=True)
+def find_leaves(tree, members, depth, values):  # pragma: no cover - compiled
+    """The walk from the root down to a leaf, for every value of every member: ``(M, B)`` leaf indices.
+
+    Member ``m``'s root is node ``M + m`` of the flat ``tree``, and node ``i``'s children are
+    ``2i`` and ``2i + 1``. At each node a value goes left if it is below the left child's
+    sum, else right with that sum taken off, but only into a subtree with mass, so that a
+    walk never ends at a leaf of priority 0 (rounding can carry a value a hair past a
+    node's sum). A member's ``B`` walks go down together, one level at a time, so that
+    the memory reads of different walks overlap.
+    """
+    M, B = values.shape
+    leaves = np.empty((M, B), dtype=np.int64)
+    node, rest = np.empty(B, np.int64), np.empty(B, np.float64)
+    for m in range(M):
+        root = members + m
+        for j in range(B):
+            node[j], rest[j] = root, values[m, j]
+        for _ in range(depth):  # one level down for every walk
+            for j in range(B):
+                left = 2 * node[j]
+                if rest[j] >= tree[left] and tree[left + 1] > 0.0:
+                    rest[j] -= tree[left]
+                    node[j] = left + 1
+                else:
+                    node[j] = left
+        for j in range(B):
+            leaves[m, j] = node[j] - (root << depth)
+    return leaves
+
+
+@numba.njit(cache=True)
+def set_leaves(tree, members, depth, indices, priorities):  # pragma: no cover - compiled
+    """Set member ``m``'s leaves ``indices[m]`` to ``priorities[m]``, then every parent to the sum of its children.
+
+    The leaves are written in order, so where an index repeats the last write wins; then
+    the parents of the leaves written, level by level up to the root. ``(M, B)`` arrays.
+    """
+    M, B = indices.shape
+    node = np.empty(B, np.int64)
+    for m in range(M):
+        base = (members + m) << depth
+        for j in range(B):
+            node[j] = base + indices[m, j]
+            tree[node[j]] = priorities[m, j]
+        for _ in range(depth):  # one level up: each parent is the sum of its two children
+            for j in range(B):
+                node[j] >>= 1
+                tree[node[j]] = tree[2 * node[j]] + tree[2 * node[j] + 1]

@@ -62,10 +62,15 @@ TABLE_II = (
     TableRow("reward scale", "not given", "berth +10, step -0.1, collision -50", False,
              "the book's rewards as they are; every reward x 0.1 and x 10 is measured (the exact scores do not "
              "change with the scale, so only the learning does)", ("reward_x01", "reward_x10")),
-    TableRow("iterations in model update", "10^4", "1 250 and 250", False,
+    TableRow("iterations in model update", "10^4", "1 250 and 50", False,
              "two readings, both set: 1 250 env steps between PBT rounds (10^4 would give 50 rounds in the "
-             "marina's budget) and 250 updates between copies into the target network; a copy every 1 000 "
-             "updates is measured", ("target_1000",)),
+             "marina's budget) and 50 updates between copies into the target network, chosen over 250 by a "
+             "10-seed comparison (benchmarks/results/reward_alone_target.json); soft updates at the same time "
+             "constant (τ = 0.02) do about as well, so the paper's hard copy is kept; copies every 250 and "
+             "1 000 updates and τ = 0.004 are measured", ("target_250", "target_1000", "target_soft", "target_soft_0004")),
+    TableRow("multi-step returns", "1 step", "1 step", True,
+             "the paper's one-step target of eqs. (3)-(4); 3- and 10-step returns (cut where the episode "
+             "terminates, bootstrapped where the time limit cuts it) are measured", ("n_step_3", "n_step_10")),
     TableRow("parallel nodes", "10", "10", True, "10 members, one stacked network, one batched call for all"),
     TableRow("α", "0.5", "0.5", True, "priority exponent of eq. (5); uniform replay is measured", ("uniform",)),
     TableRow("β", "0.5", "0.5", True, "importance-weight exponent, fixed"),
