@@ -146,8 +146,10 @@ def main(argv=None) -> None:
                                  "no shaping, no chart values, the map's own starts"))
     print(record.setting("budget", f"{budget:,} env steps per learner, seeds {seeds}, stopped once all count"))
     rows = []
+    record.data["runs"] = {}  # each row's seeds: env steps to near-optimal (None: not reached), best score
     for name in names:
         hits, best, seconds = run_variant(env, name, seeds, budget)
+        record.data["runs"][name] = {"seeds": seeds, "steps": hits, "best_score": [round(b, 4) for b in best]}
         rows.append((name, VARIANTS[name][1], f"{sum(h is not None for h in hits)} of {len(seeds)}",
                      censored_summary(hits), float(np.median(best)), seconds))
         print(f"{name}: hits {hits}, best worst-start scores {np.round(best, 3).tolist()}, {seconds:.0f} s",
