@@ -8,7 +8,9 @@ learner, by CPU time (``time.process_time``), best of ``--repeats``; torch on on
 Two networks:
 
 - the **table** of the reward-alone learner (:func:`portdock.learn.improved.learner_config`,
-  Double DQN + PER, 8 updates of 64 per step of the 16 episodes). Its update is a gather and
+  Double DQN + PER, 8 updates of 64 per step of the 16 episodes), through the compiled pass
+  the learner takes (:mod:`portdock.learn.tablestep`) and through the general path of
+  forward, targets, backward, clipping and SGD that it replaces. Its update is a gather and
   a scatter-add, no matrix product, so it has no arithmetic rate to speak of: what it costs
   is shown as replayed transitions per CPU second and as CPU microseconds per env step of
   training (one collect and 8 updates per 16 env steps);
@@ -60,10 +62,13 @@ def _cpu(fn, calls: int) -> float:
     return (time.process_time() - c) / calls
 
 
-def costs(env, cfg, members: int, calls: int, repeats: int) -> tuple[float, float, int]:
+def costs(env, cfg, members: int, calls: int, repeats: int, compiled: bool = True) -> tuple[float, float, int]:
     """Best-of-``repeats`` CPU seconds of one collect and one update, for ``members`` stacked learners,
-    and the width of the network's input (its state features)."""
+    and the width of the network's input (its state features). ``compiled=False`` times the
+    table's update through the general path (forward, targets, backward, clipping, SGD)
+    instead of :mod:`portdock.learn.tablestep`'s compiled pass."""
     agent = DQN(env, cfg, seeds=list(range(members)))
+    agent.compiled_update = agent.compiled_update and compiled
     agent.run(until=WARM_STEPS, progress=False)
     collect = min(_cpu(agent.collect, calls) for _ in range(repeats))
     update = min(_cpu(agent.update, calls) for _ in range(repeats))
@@ -99,9 +104,10 @@ def main(argv=None) -> None:
     peak = matmul_rate()
     print(record.setting("matmul", f"{peak:.1f} GFLOP/s: a 1024 x 1024 float32 product (numpy, 1 thread)"))
     rows = []
-    for name, cfg in (("table", table), (f"MLP {tuple(args.hidden)}, {mlp.features}", mlp)):
+    for name, cfg, compiled in (("table, compiled update", table, True), ("table, general update", table, False),
+                                (f"MLP {tuple(args.hidden)}, {mlp.features}", mlp, True)):
         for m in args.members:
-            collect, update, n_features = costs(env, cfg, m, args.calls, args.repeats)
+            collect, update, n_features = costs(env, cfg, m, args.calls, args.repeats, compiled)
             per_step = (collect + cfg.updates_per_iteration * update) / (cfg.n_envs * m) * 1e6
             replayed = m * cfg.batch_size / update
             if cfg.network == "table":
