@@ -313,6 +313,7 @@ SCRIPTS = {
     "paper_experiment": ("make experiment",
                          "`results/paper_experiment.json`, read by chapter 8"),
     "unseen_ports": ("python benchmarks/unseen_ports.py", "`results/unseen_ports.json`"),
+    "zero_shot": ("python benchmarks/zero_shot.py", None),
     "pbt_ray": (".venv-ray/bin/python benchmarks/pbt_ray.py", "`results/pbt_ray.json`, read by chapter 7"),
 }
 

@@ -58,7 +58,7 @@ RATE_SWEEP = {"dqn": {0.25: "dqn_alpha_025", 0.5: "dqn", 0.75: "dqn_alpha_075"},
 #: files). The improved learner's PBT searches α from 0.25 to 0.75
 #: (:func:`portdock.learn.improved.improved_pbt`), so each baseline gets the best rate of that
 #: range measured for it, not the improved learner's starting value.
-TUNED_ALPHA = {"dqn": 0.25, "ddqn": 0.25, "ddqn_per": 0.5}
+TUNED_ALPHA = {"dqn": 0.25, "ddqn": 0.25, "ddqn_per": 0.75}
 
 #: What ``ExperimentSpec.rates`` can be: "tuned" (:data:`TUNED_ALPHA`) or "default" (each arm's
 #: own rate, α = 0.5, as :func:`portdock.learn.improved.learner_config` sets it).

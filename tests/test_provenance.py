@@ -57,7 +57,9 @@ NOT_HASHED = {
     "learn/__init__": "names only", "stats/__init__": "names only", "exact/__init__": "names only",
     "learn/cache": "where trained runs are kept, not what they compute",
     "learn/checkpoint": "how a learner's state is written to a file",
-    "learn/qtable": "reading a trained agent's values out", "learn/table2": "Table II's record (documentation)",
+    "learn/qtable": "reading a trained agent's values out",
+    "learn/mapnet": "the zero-shot stretch's network: only benchmarks/results/zero_shot.json depends on it, and it "
+                    "records the module's own hash (tests/test_mapnet.py checks it)", "learn/table2": "Table II's record (documentation)",
     "world/__init__": "names only",
     "world/coast": "a map's outline: the map is pinned by the task fingerprint",
     "world/generator": "makes maps: pinned by the task fingerprint",

@@ -49,7 +49,7 @@ TABLE_II = (
              "PBT draws each member's rate log-uniformly from [0.5, 1.5] x α = 0.5 (for SGD on the table; "
              "Table II's 1e-4 is a rate for a network's weights); each baseline was swept over that range and "
              "the experiment trains it at its best rate (experiment.TUNED_ALPHA: DQN and Double DQN 0.25, "
-             "Double DQN + PER 0.5)", ("alpha_02", "alpha_075", "dqn", "dqn_alpha_025",
+             "Double DQN + PER 0.75)", ("alpha_02", "alpha_075", "dqn", "dqn_alpha_025",
                                                                   "dqn_alpha_075", "uniform", "uniform_alpha_025",
                                                                   "uniform_alpha_075")),
     TableRow("initial exploration", "1", "1", True,
