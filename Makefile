@@ -60,15 +60,15 @@ benchmarks: $(STAMP)
 
 ## experiments: every experiment file in results/ (Fig. 3 from the reward alone, the labelled chart_q
 ## condition, eq. (7), PBT with an oracle's ranking, the unseen ports), recomputed from scratch one after
-## another; about two hours on 2 cores (each file records its seconds, CPU seconds and load).
+## another; about two hours on 1 core (each file records its seconds, CPU seconds and load).
 ## Run `make -j2 experiments` to use both cores (their seconds then overlap, as the files record).
 EXPERIMENT := OMP_NUM_THREADS=1 $(BIN)/python benchmarks/paper_experiment.py --checkpoint-every 50000 --no-progress --fresh
 EXPERIMENT_FILES := results/paper_experiment.json results/help_chart_q.json results/eq7.json \
 	results/pbt_exact.json results/unseen_ports.json
 experiments: $(EXPERIMENT_FILES)
 ## experiment: the paper's convergence experiment in both conditions (the reward alone; the labelled
-## chart_q help): `make -j2 experiment` runs them side by side, about 90 min on 2 cores (83 and 29 CPU
-## minutes); one after another, about 2 hours.
+## chart_q help): `make -j2 experiment` runs them side by side, about 45 min on 2 cores (45 and 17 CPU
+## minutes); one after another, about an hour.
 experiment: results/paper_experiment.json results/help_chart_q.json
 results/paper_experiment.json: $(STAMP)
 	$(EXPERIMENT) --seeds 20 --populations 10 --budget 400000
