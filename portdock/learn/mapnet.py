@@ -24,7 +24,7 @@ regression to the exact action values of generated training ports (help from sol
 of *those* ports, labelled so) and scores its greedy policy, untrained, on the 20 unseen
 ports of ``benchmarks/unseen_ports.py``.
 
-Introduced on the book's page *Benchmarks* (the zero-shot stretch of the reward-alone work).
+Introduced in chapter 8, *The improved learner on the marina* (section *Beyond the paper*), and on the book's page *Benchmarks*.
 """
 
 from __future__ import annotations
